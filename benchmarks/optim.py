@@ -6,6 +6,8 @@ Cases (float64, CPU by default):
   volume ratio) + 2 gains (``B1 = k_theta theta + k_q q``) over 8 speeds (0-140 kt),
   longitudinal model, region zeta >= 0.35, Re <= -0.05 1/s, 4 starts, Adam.
   Target (issue 5): converged in under 30 s *including* compilation.
+* ``lon-lbfgs``: the same with L-BFGS (``optax.lbfgs``, zoom line search): it converges (stops
+  on ``ftol``) where Adam runs to its budget, but its step compiles the objective twice;
 * ``coupled``: 3 parameters (hub stiffness, tailplane volume ratio, fin area) + 5 gains
   (pitch, roll and yaw loops) over 8 speeds on the coupled model, when the library has it.
 
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from datetime import UTC, datetime
@@ -42,7 +45,7 @@ def _problem(case: str):
     import optim
 
     heli = jaxheli.presets.load("generic_hingeless")
-    if case == "lon":
+    if case in ("lon", "lon-lbfgs"):
         params = [
             optim.Param("rotor.hub_stiffness", 2e4, 6e5, "log"),
             optim.Param("tailplane.volume_ratio", 0.02, 0.5),
@@ -69,6 +72,14 @@ def _problem(case: str):
     return heli, space, goal
 
 
+def _loadavg():
+    """1, 5 and 15 minute load averages (the machine may be shared: timings depend on it)."""
+    try:
+        return list(os.getloadavg())
+    except OSError:  # pragma: no cover
+        return None
+
+
 def _best_time(fn, repeats: int) -> float:
     import jax
 
@@ -88,7 +99,9 @@ def run_case(case: str, *, steps: int, starts: int, repeats: int) -> dict:
     from optim.solver import SolverConfig, _compiled, _evaluate_fn
 
     heli, space, goal = _problem(case)
+    optimizer = "lbfgs" if case.endswith("lbfgs") else "adam"
     out: dict = {
+        "optimizer": optimizer,
         "case": case,
         "model": goal.model,
         "params": list(space.param_names),
@@ -98,7 +111,9 @@ def run_case(case: str, *, steps: int, starts: int, repeats: int) -> dict:
         "step_budget": steps,
     }
     t = time.perf_counter()
-    r1 = optim.place_roots(heli, space, goal, starts=starts, steps=steps, seed=0)
+    r1 = optim.place_roots(
+        heli, space, goal, starts=starts, steps=steps, seed=0, optimizer=optimizer
+    )
     out["first_run"] = {
         "wall_s": time.perf_counter() - t,
         "first_step_s": r1.first_step_s,
@@ -113,7 +128,9 @@ def run_case(case: str, *, steps: int, starts: int, repeats: int) -> dict:
         "gains": r1.gains,
     }
     t = time.perf_counter()
-    r2 = optim.place_roots(heli, space, goal, starts=starts, steps=steps, seed=0)
+    r2 = optim.place_roots(
+        heli, space, goal, starts=starts, steps=steps, seed=0, optimizer=optimizer
+    )
     out["second_run"] = {
         "wall_s": time.perf_counter() - t,
         "steps": r2.steps,
@@ -121,7 +138,7 @@ def run_case(case: str, *, steps: int, starts: int, repeats: int) -> dict:
     }
     # step cost and objective cost on the same batch of designs
     designs = space.starts(space.init(heli), starts, seed=0)
-    init_fn, step_fn = _compiled(space, goal.structure(), SolverConfig(), False)
+    init_fn, step_fn = _compiled(space, goal.structure(), SolverConfig(optimizer=optimizer), False)
     state = init_fn(designs)
     ctl = {
         "max_steps": jnp.asarray(10**9, jnp.int32),
@@ -162,7 +179,7 @@ def main(quick: bool = False, out: str | Path | None = None, cases=None) -> dict
         cases = (
             ["lon"]
             if quick
-            else ["lon"] + (["coupled"] if "coupled" in optim.model_names() else [])
+            else ["lon", "lon-lbfgs"] + (["coupled"] if "coupled" in optim.model_names() else [])
         )
     steps = 100 if quick else 300
     repeats = 5 if quick else 20
@@ -173,6 +190,7 @@ def main(quick: bool = False, out: str | Path | None = None, cases=None) -> dict
         "dtype": "float64",
         "quick": quick,
         "machine": machine_info(),
+        "load_average_start": _loadavg(),
         "cases": [],
     }
     for case in cases:
@@ -188,6 +206,7 @@ def main(quick: bool = False, out: str | Path | None = None, cases=None) -> dict
             f"ratio {res['grad_step_over_objective']:.2f}; feasible {fr['feasible']}",
             flush=True,
         )
+    results["load_average_end"] = _loadavg()
     path = Path(out) if out is not None else DEFAULT_OUT
     from jaxheli.io import atomic_write_text
     from optim.solver import _clean
@@ -201,7 +220,7 @@ def _cli(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.optim", description=__doc__)
     p.add_argument("--quick", action="store_true", help="lon case only, short budget")
     p.add_argument("--out", default=None, help=f"JSON file (default {DEFAULT_OUT})")
-    p.add_argument("--case", action="append", choices=("lon", "coupled"), default=None)
+    p.add_argument("--case", action="append", choices=("lon", "lon-lbfgs", "coupled"), default=None)
     a = p.parse_args(argv)
     main(quick=a.quick, out=a.out, cases=a.case)
     return 0

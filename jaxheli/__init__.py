@@ -8,7 +8,7 @@ From a helicopter's description to its stability roots in ``jax.numpy``::
     jaxheli.roots(model.A)
 """
 
-from jaxheli import presets
+from jaxheli import modes, objectives, presets
 from jaxheli.derivatives import (
     BodyDerivatives,
     LateralDerivatives,
@@ -47,6 +47,7 @@ from jaxheli.roots import (
     period,
     polynomial_roots,
     roots,
+    spectral_abscissa,
     time_to_double,
     time_to_half,
 )
@@ -112,6 +113,9 @@ __all__ = [
     "period",
     "polynomial_roots",
     "presets",
+    "modes",
+    "objectives",
+    "spectral_abscissa",
     "roots",
     "rotor_loads",
     "time_to_double",

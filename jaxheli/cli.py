@@ -347,7 +347,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _Parser(
         prog=PROG,
-        description="Helicopter longitudinal flight stability (Bramwell ch. 5) in JAX.",
+        description="Helicopter flight stability (Bramwell ch. 5) in JAX: roots, sweeps, loci, "
+        "stability maps and root placement.",
     )
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -393,9 +394,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sr.set_defaults(func=cmd_roots)
 
-    from jaxheli.cli_sweep import register  # local: cli_sweep imports this module
+    # local imports: these modules import this one
+    from jaxheli.cli_optim import add_parsers as add_optim_parsers
+    from jaxheli.cli_sweep import register
 
     register(sub)
+    add_optim_parsers(sub)
     return p
 
 

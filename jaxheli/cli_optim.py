@@ -24,8 +24,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
+from pathlib import Path
 
 from jaxheli.cli import (
     InputError,
@@ -200,8 +202,23 @@ class _ProgressLine:
             self.stream.flush()
 
 
+def _use_compile_cache(path) -> None:
+    if not path:
+        return
+    import jax
+
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--compile-cache {path}: {exc.strerror or exc}") from None
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+
 def run(args, heli, space, goal) -> int:
     import optim
+
+    _use_compile_cache(getattr(args, "compile_cache", None))
 
     print(
         f"{heli.name}, {goal.model} model: {goal.n_speeds} speed(s) "
@@ -275,6 +292,7 @@ def cmd_demo(args) -> int:
         checkpoint_every=50,
         resume=False,
         quiet=args.quiet,
+        compile_cache=args.compile_cache,
     )
     print(
         "demo: place the longitudinal roots of generic_hingeless (zeta >= 0.35, Re <= -0.05 "
@@ -308,6 +326,14 @@ def _add_common(sp) -> None:
         help="write result.json, helicopter.toml and checkpoint.npz here",
     )
     sp.add_argument("--quiet", action="store_true", help="no progress line")
+    sp.add_argument(
+        "--compile-cache",
+        metavar="DIR",
+        default=os.environ.get("JAXHELI_COMPILE_CACHE"),
+        help="keep XLA compilations in DIR (JAX's persistent cache; default "
+        "$JAXHELI_COMPILE_CACHE, else none): later runs of the same problem skip most of "
+        "the compilation",
+    )
     del num
 
 

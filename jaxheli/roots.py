@@ -6,49 +6,67 @@ part descending (least stable first), then imaginary part descending, so that a 
 comes out as ``(s + i w, s - i w)``, next to each other and exactly conjugate (bit for bit; real
 roots have an imaginary part of exactly 0). Three backends, ``method=``:
 
-* ``"lapack"`` (default): LAPACK ``geev`` through :func:`jax.lax.linalg.eig`. On a GPU this is
-  cuSOLVER, one matrix at a time.
+* ``"lapack"`` (default): LAPACK ``geev`` through :func:`jax.lax.linalg.eig` (on a GPU:
+  cuSOLVER, one matrix at a time; its left eigenvectors, used by the derivative, may not be
+  available there).
 * ``"aberth"``: pure XLA (no LAPACK, no custom calls), any ``n``: diagonal balancing (powers of
   two), Householder reduction to Hessenberg form, the characteristic polynomial of the
   Hessenberg matrix by La Budde's recursion, and the Aberth-Ehrlich simultaneous iteration from
-  Newton-polygon starting points, stopped on a rounding-error criterion. Measured in float64
-  against LAPACK (``tests/test_roots_robust.py``): eigenvalue error below ``1e-12 * norm(A)`` for
-  ``n <= 8`` and below ``1e-10 * norm(A)`` at ``n = 12`` on random and stiff (eigenvalues spread
-  over four decades, badly scaled) matrices.
+  Newton-polygon starting points, stopped on a rounding-error criterion (6-20 iterations).
 * ``"closed"``: pure XLA for ``n <= 4``: the same polynomial, solved in closed form (quadratic,
-  Cardano, Ferrari) and polished by two Aberth steps; straight-line code, the fastest on a batch.
+  Cardano, Ferrari; real arithmetic) and polished by two Aberth steps; straight-line code.
 
-**Derivatives** (``custom_jvp``, first order; reverse mode by transposition). For a simple
-eigenvalue ``lambda_i`` with right and left eigenvectors ``v_i``, ``w_i`` of the *balanced* matrix
-``B = D^-1 A D`` (each normalised to unit length),
+Accuracy of the pure-XLA backends in float64 against ``numpy.linalg.eigvals``
+(``tests/test_roots_robust.py``, bounds about ten times the worst case seen): ``max |error| <=
+1e-12 ||A||_F`` on random Gaussian matrices up to 12x12, ``<= 1e-11 ||A||_F`` (n = 8) and
+``<= 1e-10 ||A||_F`` (n = 12) on stiff ones (eigenvalues over four decades, a diagonal
+scaling of 1e+-3); LAPACK itself is at about ``3e-15 ||A||_F``. Like any route through the
+characteristic polynomial they lose digits on clusters (two complex pairs 2 % apart: ``1e-10
+||A||_F``) and on semisimple multiple eigenvalues, where LAPACK is exact and they are not (a
+double eigenvalue of a normal matrix: ``1e-8``; the 4x4 identity with ``"aberth"``: ``2e-4``).
+
+**Derivatives** (``custom_jvp``; reverse mode by transposition; ``"aberth"`` and ``"closed"``
+also to second order). For a simple eigenvalue ``lambda_i`` with right and left eigenvectors
+``v_i``, ``w_i`` of the *balanced* matrix ``B = D^-1 A D``, each normalised to unit length,
 
     d(lambda_i) = (w_i^H dB v_i) / (w_i^H v_i),      dB = D^-1 dA D,
 
-the first-order perturbation (equivalently the implicit-function theorem on
-``det(lambda I - A) = 0``). ``"lapack"`` takes ``v``, ``w`` from ``geev``; ``"aberth"`` from one step
-of inverse iteration on the Hessenberg matrix (pure XLA, pivoted Hessenberg LU); ``"closed"``
-uses the rank-one adjugate ``adj(lambda_i I - B) = p'(lambda_i) v_i w_i^H / (w_i^H v_i)``, built as
-a polynomial in ``B``.
+the first-order perturbation (equivalently the implicit-function theorem on ``det(lambda I - A)
+= 0``). ``"lapack"`` takes ``v``, ``w`` from ``geev``; ``"aberth"`` computes them in pure XLA by
+a pivoted LU of the Hessenberg matrix ``H - lambda_i I`` and back-substitution (the null
+vectors of its ``U``); ``"closed"`` uses the rank-one adjugate ``adj(lambda_i I - B) =
+p'(lambda_i) v_i w_i^H / (w_i^H v_i)``, built as a polynomial in ``B``.
 
 **Regularisation** where eigenvalues coincide or the matrix is defective (a Jordan block, a
-complex pair at the moment it splits into two real roots), where the formula above is ``0/0`` or
-``inf``. Each eigenvalue gets a weight ``s_i = 1 / (1 + (g_i / eps)^4)`` from its relative gap
-``g_i = min_j |lambda_i - lambda_j| / ||B||_F`` (``eps = 1e-6`` by default): ``s_i`` is 1 for
-coincident eigenvalues and below ``1e-8`` once ``g_i > 100 eps``. The regularised derivative is
+complex pair at the moment it splits into two real roots), where the formula is ``0/0`` or
+``inf`` and, close to it, numerically meaningless. Each eigenvalue gets a weight
 
-    d(lambda_i) = (1 - s_i) d(lambda_i)_raw + (s_i / sum_j s_j) [trace(dA) - sum_j (1 - s_j) d(lambda_j)_raw],
+    s_i = 1 / (1 + (rho_i / eps)^2),   rho_i = gap_i |w_i^H v_i| / ||B||_F,
 
-i.e. the part of the first-order derivatives that the weights remove is handed back to the
-flagged eigenvalues in proportion to their weights, so that ``sum_i d(lambda_i) = trace(dA)``
-holds exactly. For one group of coincident eigenvalues each member gets the mean derivative of
-the group, which is the exact derivative of any symmetric function of the group that weighs
-its members equally (the derivative of the group's mean is smooth even at a Jordan block,
-where the individual ones are infinite). No clipping of condition numbers: a simple but
-ill-conditioned eigenvalue (large ``1/|w^H v|``, no close neighbour) keeps its exact, large
-derivative. Caveats: two separate groups of coincident eigenvalues at the same time share one
-mean; the removed part, ``(lambda_1 - lambda_2)(d lambda_1 - d lambda_2)``, is what
-smooth functions of a group that weigh its members unequally would also need. The derivative is
-always finite: never NaN. ``eps=0`` switches the regularisation off.
+with ``gap_i = min_j |lambda_i - lambda_j|``: ``rho_i`` is the relative size of the
+perturbation up to which the first-order expansion of ``lambda_i`` holds, so it is 0 for
+coincident eigenvalues and about ``gap^2`` near a Jordan block. ``eps`` defaults to
+``finfo.eps ** 0.625`` (1.6e-10 in float64), which flags pairs closer than about ``1e-5 ||B||``
+at a Jordan block and coincident ones only for normal matrices. The polynomial backends also
+flag roots whose inclusion discs (``n |p(lambda_i)| / |p'(lambda_i)|``) overlap a neighbour
+within a factor of 100. The regularised derivative is
+
+    d(lambda_i) = (1 - s_i) raw_i + (s_i / sum_j s_j) [trace(dA) - sum_j (1 - s_j) raw_j]:
+
+what the weights remove is handed back to the flagged eigenvalues in proportion to their
+weights, so ``sum_i d(lambda_i) = trace(dA)`` holds exactly, and the members of one group of
+coincident eigenvalues each get the mean derivative of the group: the derivative of the
+group's mean, smooth even at a Jordan block where the individual ones are infinite, and the
+exact derivative of any symmetric function that weighs the group's members equally (a smooth
+spectral abscissa, a penalty summed over roots). It is always finite, never NaN, with no
+clipping of condition numbers: a simple but ill-conditioned eigenvalue (large ``1 / |w^H v|``,
+no close neighbour) keeps its exact, large derivative, and a flagged eigenvalue with no
+flagged neighbour gets its own derivative back through the trace. Caveats: two separate groups
+of coincident eigenvalues at the same time share one mean; the removed part is the derivative
+of the group's spread (``d(lambda_1 - lambda_2)``), so functions that weigh a group's members
+unequally lose that term (at a splitting pair the smooth spectral abscissa's kink: its
+gradient is then a subgradient, a step along which still decreases it). ``eps=0`` switches
+the regularisation off (the raw derivatives, 0 where ``w^H v = 0`` exactly).
 
 **What designers read** (all elementwise in ``lambda``, differentiable, finite gradients):
 conventions as MATLAB's and python-control's ``damp``: damping ratio ``zeta = -Re(lambda) /
@@ -56,7 +74,8 @@ conventions as MATLAB's and python-control's ``damp``: damping ratio ``zeta = -R
 (rad/s, or per unit of Bramwell's time for non-dimensional roots). At ``lambda = 0`` (the
 heading or a neutral attitude root) zeta is 0 and the natural frequency 0, with zero gradient:
 never NaN. Periods and times to half/double amplitude are ``inf`` where they do not apply (real
-roots; growing / decaying roots), with zero gradient there.
+roots; growing / decaying roots), with zero gradient there. :func:`spectral_abscissa` is
+``max Re(lambda)``; for optimisation see :mod:`jaxheli.objectives`.
 """
 
 from __future__ import annotations
@@ -78,7 +97,7 @@ METHODS: tuple[str, ...] = ("lapack", "aberth", "closed")
 _RADIUS_MARGIN = 100.0
 #: Limit on Aberth-Ehrlich iterations (the rounding-error stop usually ends it in 6-20).
 ABERTH_MAX_ITER = 80
-_BALANCE_ITERATIONS = 6
+_BALANCE_ITERATIONS = 4
 
 
 # ---------------------------------------------------------------------------------------------
@@ -93,9 +112,11 @@ def roots(A: jax.Array, method: Method = "lapack", *, eps: float | None = None) 
     conjugate pair comes out as ``(s + i w, s - i w)``; pairs are exactly conjugate and real
     roots have an imaginary part of exactly 0. ``method`` is ``"lapack"`` (default),
     ``"aberth"`` (pure XLA, any n) or ``"closed"`` (pure XLA, n <= 4); see the module
-    docstring for their accuracy. Differentiable (first order, regularised where eigenvalues
-    coincide, see the module docstring; ``eps`` is the relative gap of the regularisation) and
-    batched over leading axes or by ``vmap``.
+    docstring for their accuracy. Differentiable (``custom_jvp``; the pure-XLA backends twice),
+    with a regularised derivative where eigenvalues coincide or the matrix is defective (module
+    docstring; ``eps`` is its threshold on the relative validity radius ``rho_i``, default
+    :func:`default_regularization`, 0 to switch it off). Batched over leading axes and by
+    ``vmap``; compiled (``jit``) per shape, also when called eagerly.
     """
     A = jnp.asarray(A)
     if A.ndim < 2 or A.shape[-1] != A.shape[-2]:
@@ -576,16 +597,16 @@ def _charpoly_low(B):
 
 def _polynomial_zeros(a, method: str, scale):
     """Roots of the monic real polynomial ``a`` (lowest power first), conjugate-symmetric."""
-    a_s, rho = _scale_poly(a)
     n = a.shape[-1] - 1
-    if method == "closed":
+    if method == "closed":  # scale-equivariant straight-line code: no scaling needed
         eye = jnp.eye(n, dtype=bool)
-        z = _closed_form(a_s)
+        z = _closed_form(a)
         for _ in range(2):
-            w, _ = _aberth_step(a_s, z, eye)
+            w, _ = _aberth_step(a, z, eye)
             z = z - w
-    else:
-        z = _aberth(a_s, _newton_polygon_start(a_s))
+        return _conjugate_pairs(z, scale)
+    a_s, rho = _scale_poly(a)
+    z = _aberth(a_s, _newton_polygon_start(a_s))
     return _conjugate_pairs(_cscale(z, rho), scale)
 
 

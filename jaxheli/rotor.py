@@ -85,11 +85,17 @@ def flapping(mu, rates, controls, twist, gamma, nu2):
     return f0, f_lam
 
 
+_SPEED_FLOOR2 = 1e-12
+
+
 def _momentum_residual(lam_i, params):
     """Glauert: 2 lambda_i sqrt(mu^2 + lambda^2) - C_T(lambda), C_T affine in lambda."""
     c0, c1, mu2, mu_z = params
     lam = lam_i - mu_z
-    return 2.0 * lam_i * jnp.sqrt(mu2 + lam**2) - (c0 + c1 * lam)
+    # The floor keeps sqrt differentiable at a zero-thrust hover (mu = lambda = 0, e.g. an
+    # unloaded tail rotor), where its derivative would be inf * 0 = NaN; it shifts the
+    # resultant velocity by 1e-6 of the tip speed at most.
+    return 2.0 * lam_i * jnp.sqrt(mu2 + lam**2 + _SPEED_FLOOR2) - (c0 + c1 * lam)
 
 
 def solve_inflow(c0, c1, mu2, mu_z):

@@ -213,7 +213,9 @@ class Goal:
     ``objective(roots, speeds)``: a user function of the closed-loop roots. Constraints:
     ``control_limits`` (name -> max |value|, rad; defaults :data:`DEFAULT_CONTROL_LIMITS`),
     ``control_margin`` (fraction of each limit kept free), ``bandwidth_fraction`` (of
-    ``gamma Omega / 16``). ``density`` (kg/m^3) and ``climb_angle`` (rad) fix the flights.
+    ``gamma Omega / 16``). ``*_weight`` weigh the terms (``bandwidth_weight=0`` or
+    ``control_weight=0`` keep the check and the flag in the result but drop the penalty).
+    ``density`` (kg/m^3) and ``climb_angle`` (rad) fix the flights.
     """
 
     speeds: Sequence[float]
@@ -249,6 +251,11 @@ class Goal:
         kind = get_model(self.model)
         object.__setattr__(self, "model", kind.name)
         limits = dict(DEFAULT_CONTROL_LIMITS)
+        unknown = sorted(set(self.control_limits or {}) - set(limits))
+        if unknown:
+            raise ValueError(
+                f"control limits for unknown control(s) {unknown}: known {list(limits)}"
+            )
         limits.update(self.control_limits or {})
         object.__setattr__(self, "control_limits", {c: float(limits[c]) for c in kind.controls})
         for c, v in self.control_limits.items():

@@ -25,21 +25,6 @@ import jaxheli
 from jaxheli.flight import Flight
 from jaxheli.helicopter import Helicopter
 
-#: Speeds below this (m/s) are evaluated at it (sign kept; 0 -> +HOVER_SPEED). Workaround for a
-#: library singularity: at exact hover with zero tail-rotor collective (the longitudinal trim
-#: holds theta_t = 0) the tail rotor's momentum inflow converges to lambda = 0 where
-#: ``sqrt(mu^2 + lambda^2)`` has no derivative, and batched (SIMD) evaluation then returns NaN
-#: derivatives. 1e-3 m/s is far below the airframe smoothing speed (1e-2 m/s), so the roots
-#: do not change measurably.
-HOVER_SPEED = 1e-3
-
-
-def nudge_hover(flight: Flight) -> Flight:
-    """``flight`` with ``|speed| < HOVER_SPEED`` moved to ``+-HOVER_SPEED`` (see above)."""
-    v = flight.speed
-    v = jnp.where(jnp.abs(v) < HOVER_SPEED, jnp.where(v < 0, -HOVER_SPEED, HOVER_SPEED), v)
-    return Flight(speed=v, climb_angle=flight.climb_angle, density=flight.density)
-
 
 class ModelPoint(NamedTuple):
     """The linear model at one flight condition, reduced to what the goals need.
@@ -85,7 +70,6 @@ class ModelKind:
 
     def point(self, heli: Helicopter, flight: Flight) -> ModelPoint:
         """The :class:`ModelPoint` of ``heli`` at one ``flight`` (traceable, differentiable)."""
-        flight = nudge_hover(flight)
         m = self.build(heli, flight)
         t = m.trim
         controls = jnp.stack([getattr(t, c) for c in self.controls])

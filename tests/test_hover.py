@@ -151,3 +151,24 @@ def test_hover_disc_tilt_with_offset_cg(preset, x_cg, spring):
     # a centred CG removes the small tilt that the profile drag and coning give on their own.
     t0 = _trim(jaxheli.with_params(heli, {"mass.cg_x": 0.0}), HOVER)
     assert float(t.a1 - t0.a1) == pytest.approx(want, rel=0.02 if spring else 1e-4)
+
+
+def test_unloaded_rotor_in_hover_has_finite_batched_derivatives():
+    """Zero collective at exact hover: lambda = mu = 0, where sqrt(mu^2 + lambda^2) has no
+    derivative; batched (vmap) evaluation used to return NaN there."""
+    from jaxheli.rotor import actuator_disc_thrust
+
+    def thrust(theta, v_axial):
+        return actuator_disc_thrust(1.1, 0.2, 193.0, 6.0, 1.225, v_axial, 0.0, theta)
+
+    zeros = jnp.zeros(4)
+    grads = jax.vmap(jax.grad(thrust, argnums=(0, 1)))(zeros, zeros)
+    assert all(bool(jnp.all(jnp.isfinite(g))) for g in grads)
+    # Momentum theory: C_T = 2 lambda |lambda| ~ theta^2 near zero thrust, so dT/dtheta -> 0
+    # there; check against central differences at zero and at a small collective.
+    slope = 1.225 * np.pi * 1.1**2 * (193.0 * 1.1) ** 2 * 6.0 * 0.2 / 6.0  # blade-element
+    for theta, h in ((0.0, 1e-5), (0.02, 1e-6)):
+        fd = (thrust(theta + h, 0.0) - thrust(theta - h, 0.0)) / (2 * h)
+        ad = jax.grad(thrust)(theta, 0.0)
+        np.testing.assert_allclose(ad, fd, rtol=1e-5, atol=1e-3 * slope)
+    assert abs(float(grads[0][0])) < 1e-3 * slope

@@ -136,9 +136,7 @@ def preset_sweep() -> dict[str, np.ndarray]:
     """``{preset: A}``, ``A`` of shape ``(len(SWEEP), 4, 4)`` (one compilation per preset;
     tests/test_modes.py reuses it)."""
     f = jax.jit(
-        jax.vmap(
-            lambda h, V: jaxheli.longitudinal(h, jaxheli.Flight(speed=V)).A, in_axes=(None, 0)
-        )
+        jax.vmap(lambda h, V: jaxheli.longitudinal(h, jaxheli.Flight(speed=V)).A, in_axes=(None, 0))
     )
     return {name: np.asarray(f(jaxheli.presets.load(name), jnp.asarray(SWEEP))) for name in PRESETS}
 

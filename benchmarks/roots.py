@@ -1,0 +1,244 @@
+"""Eigenvalue backends of :func:`jaxheli.roots`: per-matrix time of the roots and of the gradient
+of a smooth objective, beside ``numpy.linalg.eigvals`` in the same run.
+
+For each size ``n`` (4, 8, 12) and batch (1e3, 1e5 matrices; see :data:`REDUCED` for the
+batches cut to keep the run short on a 2-core CPU) and each backend (``lapack``, ``aberth``,
+``closed`` for n <= 4), on random Gaussian matrices in float64:
+
+* forward: ``jit(vmap(roots))``;
+* gradient: ``jit(grad(sum_i smooth_spectral_abscissa(roots(A_i), 0.05)))`` (one gradient per
+  matrix);
+* ``numpy.linalg.eigvals`` on the whole stack (its batched gufunc), same matrices;
+* the accuracy of each backend against NumPy on the first 1000 matrices: the max over
+  matrices of ``max_i |lambda_i - lambda_i^numpy| / ||A||_F``, the roots matched by
+  :func:`jaxheli.modes.assignment`.
+
+Times are the best of a few calls after compilation (compile time reported apart), in
+microseconds per matrix. ``python -m benchmarks.roots [--quick] [--out PATH]``; ``--quick``
+runs n = 4 at a batch of 256 (a smoke test). Results go to ``benchmarks/results/roots.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "roots.json"
+SIZES = (4, 8, 12)
+BATCHES = (1_000, 100_000)
+#: ``(n, batch) -> batch actually run``: the 1e5 batches of the larger sizes are cut so that the
+#: whole run stays under about three minutes on a 2-core CPU (the per-matrix time hardly
+#: depends on the batch beyond 1e4 there).
+REDUCED = {(8, 100_000): 30_000, (12, 100_000): 20_000}
+QUICK_SIZES = (4,)
+QUICK_BATCHES = (256,)
+TEMPERATURE = 0.05
+#: Small batches are repeated until about this much time is spent.
+MIN_TIMED_S = 0.5
+MAX_REPEATS = 20
+
+
+def machine_info() -> dict:
+    import jax
+    import jaxlib
+
+    model = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        usable = os.cpu_count()
+    return {
+        "cpu_model": model,
+        "machine": platform.machine(),
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+        "usable_cpus": usable,
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "jaxlib": jaxlib.__version__,
+        "backend": jax.default_backend(),
+        "devices": [str(d) for d in jax.devices()],
+        "x64": bool(jax.config.jax_enable_x64),
+        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+
+
+def _best(fn, *args, repeats: int = 2) -> float:
+    import jax
+
+    times: list[float] = []
+    while len(times) < repeats or (sum(times) < MIN_TIMED_S and len(times) < MAX_REPEATS):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def _compiled(fn, *args):
+    t0 = time.perf_counter()
+    compiled = fn.lower(*args).compile()
+    return compiled, time.perf_counter() - t0
+
+
+def _accuracy(lam, As) -> float:
+    import numpy as np
+
+    from jaxheli.modes import assignment
+
+    ref = np.linalg.eigvals(As)
+    worst = 0.0
+    for a, b, A in zip(lam, ref, As, strict=True):
+        C = np.abs(a[:, None] - b[None, :])
+        r, c = assignment(C)
+        worst = max(worst, float(C[r, c].max() / np.linalg.norm(A)))
+    return worst
+
+
+def run(sizes=SIZES, batches=BATCHES, repeats: int = 2, seed: int = 0) -> dict:
+    """Run the benchmark; return the results as a JSON-ready dict."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import jax.numpy as jnp
+    import numpy as np
+
+    import jaxheli
+    from jaxheli.objectives import smooth_spectral_abscissa
+    from jaxheli.roots import METHODS
+
+    rng = np.random.default_rng(seed)
+    rows: list[dict] = []
+    t_start = time.perf_counter()
+    for n in sizes:
+        methods = [m for m in METHODS if m != "closed" or n <= 4]
+        for batch in batches:
+            size = REDUCED.get((n, batch), batch)
+            As = rng.standard_normal((size, n, n))
+            x = jnp.asarray(As)
+            t_np = _best(np.linalg.eigvals, As, repeats=repeats)
+            rows.append(
+                {"n": n, "batch": batch, "run_batch": size, "method": "numpy.linalg.eigvals"}
+                | {"forward_us": t_np / size * 1e6}
+            )
+            for method in methods:
+                fwd = jax.jit(jax.vmap(lambda A, m=method: jaxheli.roots(A, m)))
+
+                def total(As, m=method):
+                    lam = jax.vmap(lambda A: jaxheli.roots(A, m))(As)
+                    return jnp.sum(smooth_spectral_abscissa(lam, TEMPERATURE))
+
+                grad = jax.jit(jax.grad(total))
+                cf, tcf = _compiled(fwd, x)
+                cg, tcg = _compiled(grad, x)
+                t_f = _best(cf, x, repeats=repeats)
+                t_g = _best(cg, x, repeats=repeats)
+                row = {
+                    "n": n,
+                    "batch": batch,
+                    "run_batch": size,
+                    "method": method,
+                    "forward_us": t_f / size * 1e6,
+                    "gradient_us": t_g / size * 1e6,
+                    "gradient_over_forward": t_g / t_f,
+                    "numpy_over_forward": t_np / t_f,
+                    "compile_forward_s": tcf,
+                    "compile_gradient_s": tcg,
+                }
+                if batch == batches[0]:
+                    k = min(size, 1000)
+                    row["max_error_rel_norm"] = _accuracy(np.asarray(cf(x))[:k], As[:k])
+                rows.append(row)
+                print(_format_row(row), flush=True)
+            print(_format_row(rows[-len(methods) - 1]), flush=True)
+    return {
+        "benchmark": "roots",
+        "description": (
+            "per-matrix time (us) of jit(vmap(roots)) and of the gradient of "
+            f"sum smooth_spectral_abscissa(roots(A), {TEMPERATURE}) per backend, beside "
+            "numpy.linalg.eigvals on the same stack; Gaussian random matrices, float64"
+        ),
+        "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": machine_info(),
+        "reduced_batches": {f"{n}x{n} batch {b}": r for (n, b), r in REDUCED.items()},
+        "repeats": repeats,
+        "results": rows,
+        "wall_s": time.perf_counter() - t_start,
+    }
+
+
+def _format_row(r: dict) -> str:
+    size = f"{r['n']}x{r['n']}"
+    batch = str(r["batch"]) + ("" if r["run_batch"] == r["batch"] else f" (ran {r['run_batch']})")
+    txt = f"{size:>6} {batch:>17} {r['method']:>20} {r['forward_us']:>9.2f}"
+    if "gradient_us" in r:
+        txt += f" {r['gradient_us']:>9.2f} {r['gradient_over_forward']:>7.2f}x"
+        txt += f" {r['numpy_over_forward']:>8.2f}x"
+        if "max_error_rel_norm" in r:
+            txt += f" {r['max_error_rel_norm']:>9.1e}"
+    return txt
+
+
+HEADER = (
+    f"{'size':>6} {'batch':>17} {'method':>20} {'fwd us':>9} {'grad us':>9} {'g/f':>8}"
+    f" {'np/fwd':>9} {'max err':>9}"
+)
+
+
+def format_results(res: dict) -> str:
+    lines = [HEADER] + [_format_row(r) for r in res["results"]]
+    m = res["machine"]
+    lines.append(
+        f"({m['cpu_model']}, {m['cpu_count']} CPUs, jax {m['jax']}, backend {m['backend']};"
+        f" {res['wall_s']:.0f} s)"
+    )
+    return "\n".join(lines)
+
+
+def main(quick: bool = False, out: Path | str | None = DEFAULT_OUT) -> dict:
+    """Run (``quick``: n = 4 at a batch of 256), print a table, write JSON to ``out``."""
+    print(HEADER, flush=True)
+    if quick:
+        res = run(QUICK_SIZES, QUICK_BATCHES)
+    else:
+        res = run()
+    res["quick"] = bool(quick)
+    print()
+    print(format_results(res))
+    if out is not None:
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(out.suffix + ".tmp")
+        tmp.write_text(json.dumps(res, indent=2) + "\n", encoding="utf-8")
+        os.chmod(tmp, 0o644)
+        tmp.replace(out)
+        print(f"\nwrote {out}")
+    return res
+
+
+def cli(argv=None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m benchmarks.roots", description=__doc__.splitlines()[0]
+    )
+    p.add_argument("--quick", action="store_true", help="n = 4 at a batch of 256 (a smoke test)")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (%(default)s)")
+    args = p.parse_args(argv)
+    main(quick=args.quick, out=args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(cli())
