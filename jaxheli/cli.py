@@ -261,7 +261,8 @@ def _report(heli, flight, kt, model, lam, nondim: bool, axis: str = "longitudina
         ]
     lam = np.asarray(lam)
     which = "" if axis == "longitudinal" else f" ({axis})"
-    lines += ["", f"roots of A{which}:", jaxheli.damp_table(lam)]
+    names = _mode_labels(model, lam, float(flight.speed))
+    lines += ["", f"roots of A{which}:", jaxheli.damp_table(lam, names=names)]
     if axis != "coupled":
         t_hat = float(model.t_hat)
         lines += [
@@ -272,6 +273,28 @@ def _report(heli, flight, kt, model, lam, nondim: bool, axis: str = "longitudina
         ]
     lines.append("")
     return "\n".join(lines)
+
+
+def _mode_labels(model, lam, speed: float) -> list[str]:
+    """Mode names (phugoid, Dutch roll, ...) for the roots ``lam`` of ``model.A``.
+
+    :func:`jaxheli.modes.mode_names` orders its names like :func:`jaxheli.roots`; they are
+    matched to ``lam`` by nearest root so that ties in the ordering cannot swap two names.
+    """
+    from jaxheli.modes import mode_names
+
+    A = np.asarray(model.A)
+    names = mode_names(A, tuple(model.state_names), speed=speed)
+    ref = np.linalg.eigvals(A)
+    ref = ref[np.lexsort((-ref.imag, -ref.real))]
+    taken = np.zeros(len(ref), bool)
+    out = []
+    for root in lam:
+        dist = np.where(taken, np.inf, np.abs(ref - root))
+        j = int(np.argmin(dist))
+        taken[j] = True
+        out.append(names[j] or "-")
+    return out
 
 
 def _summary_header() -> str:
@@ -286,9 +309,11 @@ def _summary_line(heli, flight, kt, model, lam) -> str:
 
     t = model.trim
     pieces = []
-    for root, paired in _group_roots(np.asarray(lam)):
+    lam = np.asarray(lam)
+    names = dict(zip(lam.tolist(), _mode_labels(model, lam, float(flight.speed)), strict=True))
+    for root, paired in _group_roots(lam):
         zeta = float(jaxheli.damping_ratio(np.asarray(root)))
-        pieces.append(_fmt_root(root, zeta, paired))
+        pieces.append(f"{_fmt_root(root, zeta, paired)} {names.get(complex(root), '-')}")
     status = "ok" if bool(t.converged) else "NOT CONVERGED"
     return (
         f"{kt:>7g} {float(flight.speed):>8.3f} {float(flight.advance_ratio(heli)):>7.4f} "

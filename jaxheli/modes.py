@@ -196,7 +196,7 @@ def mode_names(
     lon_share = _group(content, names, LONGITUDINAL)
     lat_share = _group(content, names, LATERAL)
     if has_lon and has_lat:
-        is_lon = lon_share >= lat_share
+        is_lon = _split_coupled(A, lam, names, lon_share, lat_share)
     else:
         is_lon = np.full(len(lam), has_lon)
     out = [""] * len(lam)
@@ -211,6 +211,27 @@ def mode_names(
         for i, s in zip(sel, lat, strict=True):
             out[i] = s
     return out
+
+
+def _split_coupled(A, lam, names, lon_share, lat_share) -> np.ndarray:
+    """Which roots of a coupled model are longitudinal: each root is matched (minimum-cost
+    assignment) to a root of the uncoupled longitudinal or lateral block of ``A``, the cost
+    being the relative distance between the two plus the content the root's eigenvector has
+    outside that block's states. Eigenvector content alone misfiles slow modes of a strongly
+    coupled rotorcraft (the UH-60A's phugoid holds as much roll and yaw as speed and pitch)."""
+    lon_idx = [k for k, s in enumerate(names) if s in LONGITUDINAL]
+    lat_idx = [k for k, s in enumerate(names) if s in LATERAL]
+    sub = [np.linalg.eigvals(A[np.ix_(idx, idx)]) for idx in (lon_idx, lat_idx)]
+    mu = np.concatenate(sub)
+    group_is_lon = np.arange(len(mu)) < len(sub[0])
+    rel = np.abs(lam[:, None] - mu[None, :]) ** 2 / (
+        np.abs(lam[:, None]) ** 2 + np.abs(mu[None, :]) ** 2 + 1e-12
+    )
+    outside = np.where(group_is_lon[None, :], lat_share[:, None], lon_share[:, None])
+    rows, cols = assignment(rel + outside)
+    is_lon = np.zeros(len(lam), bool)
+    is_lon[rows] = group_is_lon[cols]
+    return is_lon
 
 
 def _pairs(lam):

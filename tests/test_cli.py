@@ -259,6 +259,24 @@ def test_roots_axis_lateral_and_coupled(capsys, axis, states, expected):
     assert f"{lam[-1].real:.5g}" in block[-1]
 
 
+@pytest.mark.parametrize(
+    ("axis", "expected"),
+    [
+        ("longitudinal", {"phugoid", "short period"}),
+        ("lateral", {"Dutch roll", "roll subsidence", "spiral", "heading"}),
+        ("coupled", {"phugoid", "Dutch roll", "roll subsidence", "spiral"}),
+    ],
+)
+def test_roots_tables_name_the_modes(capsys, axis, expected):
+    rc, out, err = run(capsys, "roots", "uh60a", "--speed", "100", "--axis", axis)
+    assert rc == 0, err
+    head = "roots of A:" if axis == "longitudinal" else f"roots of A ({axis}):"
+    block = out.split(head)[1].split("\n\n")[0].strip().splitlines()
+    assert block[0].rstrip().endswith("mode")
+    named = {line.split("  ")[-1].strip() for line in block[1:]}
+    assert expected <= named, named
+
+
 def test_roots_bad_axis_is_one_line_error(capsys):
     rc, out, err = run(capsys, "roots", "uh60a", "--speed", "20", "--axis", "vertical")
     assert rc == 2 and err.count("\n") == 1 and err.startswith("jaxheli: error:")
