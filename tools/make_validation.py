@@ -61,11 +61,111 @@ def uh60a_body(knots):
     return vals, t
 
 
+FIG_SPEEDS_KT = np.concatenate([[0.5], np.arange(5.0, 141.0, 5.0)])
+DERIV_NAMES = ("Xu", "Zw", "Mu", "Mq", "Lp", "Nr", "Yv", "Nv")
+
+
+def _speed_sweep(name):
+    """Body-axis derivatives and coupled roots of preset ``name`` over FIG_SPEEDS_KT (one
+    compiled vmap)."""
+
+    def point(heli, knots):
+        fl = jaxheli.Flight(speed=knots * jaxheli.KNOT)
+        t = jaxheli.trim(heli, fl, lateral=True)
+        d = jaxheli.body_derivatives(heli, fl, t)
+        J = d.J
+        vals = jax.numpy.stack(
+            [
+                d.F[0, 0] / d.mass,
+                d.F[2, 2] / d.mass,
+                d.Mo[1, 0] / J[1, 1],
+                d.Mo[1, 4] / J[1, 1],
+                d.Mo[0, 3] / J[0, 0],
+                d.Mo[2, 5] / J[2, 2],
+                d.F[1, 1] / d.mass,
+                d.Mo[2, 1] / J[2, 2],
+            ]
+        )
+        A = jaxheli.coupled(heli, fl, t).A
+        return vals, jaxheli.roots(A), A, t.converged
+
+    heli = jaxheli.presets.load(name)
+    f = jax.jit(jax.vmap(point, in_axes=(None, 0)))
+    vals, lam, A, ok = (np.asarray(a) for a in f(heli, jax.numpy.asarray(FIG_SPEEDS_KT)))
+    if not ok.all():
+        raise RuntimeError(f"{name}: trim failed at {FIG_SPEEDS_KT[~ok]} kt")
+    return dict(zip(DERIV_NAMES, vals.T, strict=True)), lam, A
+
+
+def _names_at(tracked, A, k) -> list[str]:
+    """Mode names of the tracked columns, taken at speed index ``k``."""
+    from jaxheli import modes
+
+    states = modes.LONGITUDINAL + modes.LATERAL[:4]
+    names = modes.mode_names(A[k], states, speed=float(FIG_SPEEDS_KT[k] * jaxheli.KNOT))
+    ref = np.linalg.eigvals(A[k])
+    ref = ref[np.lexsort((-ref.imag, -ref.real))]
+    rows, cols = modes.assignment(np.abs(tracked[k][:, None] - ref[None, :]))
+    return [names[c] for c in cols[np.argsort(rows)]]
+
+
+def figures(outdir: Path) -> list[str]:
+    """Root loci and derivatives against speed for the presets with published data; returns
+    the Markdown lines that show them."""
+    from jaxheli import plot
+
+    lines = ["## Figures", ""]
+    for name in ("uh60a", "bo105"):
+        derivs, lam, A = _speed_sweep(name)
+        fig = plot.new_figure(figsize=(11.0, 4.2))
+        ax_l, ax_z, ax_w = fig.subplots(1, 3)
+        tracked = plot.root_locus(
+            ax_l, lam, FIG_SPEEDS_KT, label_values=[0.5, 80.0, 140.0], label_format="{:g} kt"
+        )
+        names = _names_at(tracked, A, int(np.argmin(np.abs(FIG_SPEEDS_KT - 80.0))))
+        ax_l.set_title(f"{name}: coupled roots (1/s), 0.5-140 kt", fontsize=9)
+        plot.damping_frequency((ax_z, ax_w), tracked, FIG_SPEEDS_KT, tracked=True, names=names)
+        locus = f"validation_{name}_locus.png"
+        plot.save_figure(fig, outdir / locus)
+        fig = plot.new_figure(figsize=(11.0, 5.0))
+        axes = fig.subplots(2, 4).ravel()
+        for ax, d in zip(axes, DERIV_NAMES, strict=True):
+            ax.plot(FIG_SPEEDS_KT, derivs[d], "-", color="C0", lw=1.4, label="model")
+            if name == "uh60a":
+                pts = [(kt, v) for (n, kt), v in GENHEL.items() if n == d and v is not None]
+                if pts:
+                    kts, vs = zip(*pts, strict=True)
+                    ax.plot(kts, vs, "o", color="C3", label="GENHEL")
+                    ax.legend(fontsize=7)
+            ax.axhline(0.0, color="k", lw=0.6)
+            ax.set_title(f"{d} ({UNITS[d]})", fontsize=9)
+            ax.set_xlabel("speed (kt)", fontsize=8)
+            ax.grid(True, color="0.9", lw=0.6)
+        fig.suptitle(f"{name}: body-axis derivatives at the full trim (per unit mass / inertia)")
+        deriv = f"validation_{name}_derivatives.png"
+        plot.save_figure(fig, outdir / deriv)
+        lines += [
+            f"### {name}",
+            "",
+            f"![{name} coupled root locus, damping and frequency against speed]({locus})",
+            "",
+            f"![{name} body-axis derivatives against speed]({deriv})",
+            "",
+        ]
+    lines += [
+        "The UH-60A points are the GENHEL values of the table above (flagged ones left out). "
+        "Roots are those of the 8-state coupled model (`jaxheli.coupled`), tracked from speed "
+        "to speed (`jaxheli.plot.track_roots`) and named at 80 kt (`jaxheli.modes.mode_names`).",
+        "",
+    ]
+    return lines
+
+
 def _rel(model, pub):
     return f"{100 * (model - pub) / abs(pub):+.0f}%"
 
 
-def build() -> str:
+def build(figure_dir: Path | None = None) -> str:
     out = [
         "# Validation against published data",
         "",
@@ -135,19 +235,19 @@ def build() -> str:
     ]  # fmt: skip
     for label, model, pub, note in rows:
         out.append(f"| {label} (deg) | {model:.2f} | {pub:.2f} | {_rel(model, pub)} | {note} |")
-    out += [
-        "",
-        "Figures (root loci and derivatives against speed) are not generated yet.",
-        "",
-    ]
+    out.append("")
+    if figure_dir is not None:
+        out += figures(figure_dir)
     return "\n".join(out)
 
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     path = Path(argv[0]) if argv else Path(__file__).resolve().parents[1] / "docs/VALIDATION.md"
-    path.write_text(build())
-    print(f"wrote {path}")
+    from jaxheli.io import atomic_write_text
+
+    atomic_write_text(path, build(path.parent))
+    print(f"wrote {path} and its figures")
 
 
 if __name__ == "__main__":

@@ -87,3 +87,19 @@ def test_bo105_hover_trim_against_cr3144_case29():
     assert np.degrees(float(t.theta_t)) == pytest.approx(10.17, rel=REL)
     assert np.degrees(float(t.pitch_attitude)) == pytest.approx(2.64, abs=1.0)
     assert np.degrees(float(t.bank_angle)) == pytest.approx(-2.97, abs=1.0)
+
+
+def test_validation_document_is_up_to_date():
+    """docs/VALIDATION.md's tables are what tools/make_validation.py computes now (rerun it
+    after a physics change: ``python tools/make_validation.py``)."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location(
+        "make_validation", root / "tools/make_validation.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    committed = (root / "docs/VALIDATION.md").read_text().split("## Figures")[0]
+    assert mod.build(None).strip() == committed.strip()
