@@ -48,36 +48,46 @@ def _number(text: str, what: str) -> float:
     return value
 
 
-def parse_speeds(text: str) -> list[float]:
-    """Speeds in knots from ``START:STOP:STEP`` (STOP included when it lies on the grid), a
-    comma list ``0,40,80`` or a single number."""
+def parse_values(
+    text: str, what: str, *, limit: int = 1_000_000, unit: str = "", noun: str = "values"
+) -> list[float]:
+    """Numbers from ``START:STOP:STEP`` (STOP included when it lies on the grid), a comma list
+    ``a,b,c`` or a single number; at most ``limit`` of them. ``what`` starts every error
+    message, ``unit`` (e.g. ``" (knots)"``) and ``noun`` word it."""
     spec = text.strip()
-    what = f"bad --speed {text!r}"
     if not spec:
         raise InputError(f"{what}: empty")
     if ":" in spec:
         parts = spec.split(":")
         if len(parts) != 3:
-            raise InputError(f"{what}: expected START:STOP:STEP (knots), a comma list or a number")
+            raise InputError(f"{what}: expected START:STOP:STEP{unit}, a comma list or a number")
         start, stop, step = (_number(p, what) for p in parts)
         if step == 0.0:
             raise InputError(f"{what}: STEP must not be zero")
         if (stop - start) * step < 0:
             raise InputError(f"{what}: STEP {step:g} does not lead from {start:g} to {stop:g}")
         count = math.floor((stop - start) / step + 1e-9) + 1
-        if count > MAX_SPEEDS:
-            raise InputError(f"{what}: {count} speeds, at most {MAX_SPEEDS} allowed")
+        if count > limit:
+            raise InputError(f"{what}: {count} {noun}, at most {limit} allowed")
         # round away the float noise of start + i step (0.1 + 0.2...)
-        return [round(start + i * step, 9) + 0.0 for i in range(count)]
+        return [round(start + i * step, 12) + 0.0 for i in range(count)]
     items = spec.split(",")
-    if len(items) > MAX_SPEEDS:
-        raise InputError(f"{what}: {len(items)} speeds, at most {MAX_SPEEDS} allowed")
-    speeds = []
+    if len(items) > limit:
+        raise InputError(f"{what}: {len(items)} {noun}, at most {limit} allowed")
+    out = []
     for item in items:
         if not item.strip():
             raise InputError(f"{what}: empty item in the comma list")
-        speeds.append(_number(item, what))
-    return speeds
+        out.append(_number(item, what))
+    return out
+
+
+def parse_speeds(text: str) -> list[float]:
+    """Speeds in knots from ``START:STOP:STEP`` (STOP included when it lies on the grid), a
+    comma list ``0,40,80`` or a single number."""
+    return parse_values(
+        text, f"bad --speed {text!r}", limit=MAX_SPEEDS, unit=" (knots)", noun="speeds"
+    )
 
 
 def _one_line(message: str) -> str:

@@ -483,23 +483,10 @@ def _checked(fn):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The ``jaxheli`` CLI with these subcommands added (until :mod:`jaxheli.cli` wires them):
-    ``python -m jaxheli.cli_optim demo``. Same exit statuses and error style."""
+    """The ``jaxheli`` CLI (:func:`jaxheli.cli.main`, which has ``optimise`` and ``demo``)."""
     from jaxheli import cli
 
-    cli._enable_x64()
-    parser = cli.build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    if "demo" not in sub.choices:
-        add_parsers(sub)
-    try:
-        args = parser.parse_args(argv)
-        return args.func(args)
-    except InputError as exc:
-        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
-        return 2
-    except SystemExit as exc:  # --help
-        return exc.code if isinstance(exc.code, int) else 0
+    return cli.main(argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

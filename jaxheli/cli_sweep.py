@@ -33,11 +33,11 @@ from jaxheli.cli import (
     InputError,
     _number,
     _one_line,
-    _Parser,
     load_helicopter,
     make_flights,
     parse_speeds,
 )
+from jaxheli.cli import parse_values as _parse_values
 
 #: Largest number of points one ``locus`` or ``map`` command may sweep.
 MAX_POINTS = 1_000_000
@@ -49,31 +49,7 @@ MODELS = ("longitudinal", "lateral")
 # --------------------------------------------------------------------------- parsing
 def parse_values(text: str, what: str) -> list[float]:
     """Numbers from ``START:STOP:STEP`` (STOP included when on the grid), ``a,b,c`` or ``v``."""
-    spec = text.strip()
-    if not spec:
-        raise InputError(f"{what}: no values")
-    if ":" in spec:
-        parts = spec.split(":")
-        if len(parts) != 3:
-            raise InputError(f"{what}: expected START:STOP:STEP, a comma list or a number")
-        start, stop, step = (_number(p, what) for p in parts)
-        if step == 0.0:
-            raise InputError(f"{what}: STEP must not be zero")
-        if (stop - start) * step < 0:
-            raise InputError(f"{what}: STEP {step:g} does not lead from {start:g} to {stop:g}")
-        count = math.floor((stop - start) / step + 1e-9) + 1
-        if count > MAX_POINTS:
-            raise InputError(f"{what}: {count} values, at most {MAX_POINTS} allowed")
-        return [round(start + i * step, 12) + 0.0 for i in range(count)]
-    items = spec.split(",")
-    if len(items) > MAX_POINTS:
-        raise InputError(f"{what}: {len(items)} values, at most {MAX_POINTS} allowed")
-    out = []
-    for item in items:
-        if not item.strip():
-            raise InputError(f"{what}: empty item in the comma list")
-        out.append(_number(item, what))
-    return out
+    return _parse_values(text, what, limit=MAX_POINTS)
 
 
 def parse_assignment(text: str, option: str) -> tuple[str, list[float]]:
@@ -430,20 +406,10 @@ def register(sub) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``locus`` / ``map`` on their own (as :func:`jaxheli.cli.main` does once wired)."""
-    from jaxheli.cli import _enable_x64
+    """The ``jaxheli`` CLI (:func:`jaxheli.cli.main`, which has ``locus`` and ``map``)."""
+    from jaxheli import cli
 
-    _enable_x64()
-    parser = _Parser(prog=PROG)
-    register(parser.add_subparsers(dest="command", metavar="COMMAND", required=True))
-    try:
-        args = parser.parse_args(argv)
-        return args.func(args)
-    except InputError as exc:
-        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
-        return 2
-    except SystemExit as exc:  # --help
-        return exc.code if isinstance(exc.code, int) else 0
+    return cli.main(argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

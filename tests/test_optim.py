@@ -444,9 +444,9 @@ def test_result_files(run2, tmp_path):
 
 # --------------------------------------------------------------------------- CLI
 def _cli(argv, capsys):
-    from jaxheli import cli_optim
+    from jaxheli import cli
 
-    rc = cli_optim.main(argv)
+    rc = cli.main(argv)
     out = capsys.readouterr()
     return rc, out.out, out.err
 

@@ -16,7 +16,7 @@ pytest.importorskip("matplotlib")
 
 import matplotlib.image  # noqa: E402
 
-from jaxheli import cli, cli_sweep, plot  # noqa: E402
+from jaxheli import cli, plot  # noqa: E402
 from jaxheli.sweep import SweepResult  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -143,7 +143,7 @@ def test_shipped_fig5_12():
 
 # ------------------------------------------------------------------------------- CLI
 def run(capsys, *argv):
-    rc = cli_sweep.main(list(argv))
+    rc = cli.main(list(argv))
     out, err = capsys.readouterr()
     return rc, out, err
 
