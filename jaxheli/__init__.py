@@ -8,7 +8,7 @@ From a helicopter's description to its stability roots in ``jax.numpy``::
     jaxheli.roots(model.A)
 """
 
-from jaxheli import modes, objectives, presets
+from jaxheli import modes, objectives, presets, validity
 from jaxheli.derivatives import (
     BodyDerivatives,
     LateralDerivatives,
@@ -63,6 +63,7 @@ from jaxheli.statespace import (
 )
 from jaxheli.sweep import SweepResult, sweep
 from jaxheli.trim import Trim, trim
+from jaxheli.validity import InvalidPointError
 
 __version__ = "0.1.0"
 
@@ -115,6 +116,8 @@ __all__ = [
     "presets",
     "modes",
     "objectives",
+    "validity",
+    "InvalidPointError",
     "spectral_abscissa",
     "roots",
     "rotor_loads",

@@ -62,14 +62,19 @@ def is_concrete(value: Any) -> bool:
 def check_value(path: str, value: Any, meta: dict) -> None:
     """Raise ValueError naming ``path`` when a concrete ``value`` is outside ``meta``'s range."""
     if isinstance(value, bool) or not is_concrete(value):
-        if isinstance(value, (str, bytes, bool, type(None), list, tuple, dict)):
-            # A container would also silently change the pytree structure: ask for an array.
-            raise TypeError(
-                f"{path} = {value!r}: expected a number (or array) in {meta.get('unit', '')}"
-            )
-        return
-    arr = np.asarray(value, dtype=float)
+        if isinstance(value, jax.core.Tracer):
+            return  # traced (inside jit/vmap/grad): checked by jaxheli.validity instead
+        # A container would also silently change the pytree structure: ask for an array.
+        raise TypeError(
+            f"{path} = {value!r}: expected a number (or array) in {meta.get('unit', '')}"
+        )
     unit = meta.get("unit", "")
+    if np.iscomplexobj(value):
+        raise TypeError(f"{path} = {value!r}: expected a real number (or array) in {unit}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{path} = {value!r}: expected a number (or array) in {unit}") from None
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{path} = {value!r} {unit}: must be finite (got NaN or inf)")
     bad = np.zeros(arr.shape, bool)

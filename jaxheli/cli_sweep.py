@@ -163,9 +163,15 @@ def _finish(res, args, what: str) -> int:
     written = f"wrote {args.output}" + (f" and {args.data}" if args.data else "")
     print(f"{written}: {what}, {res.n_points} points")
     if res.n_invalid:
+        counts = res.reason_counts()
+        why = ", ".join(
+            f"{'trim NOT CONVERGED' if k == 'trim_failed' else k} at {v}"
+            for k, v in counts.items()
+            if v
+        )
         print(
-            f"{PROG}: trim NOT CONVERGED (or output not finite) at {res.n_invalid} of "
-            f"{res.n_points} points: left out of the figure",
+            f"{PROG}: {res.n_invalid} of {res.n_points} points invalid ({why}): left out of "
+            "the figure (jaxheli.validity lists the reasons)",
             file=sys.stderr,
         )
         return 1

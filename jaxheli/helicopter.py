@@ -14,6 +14,7 @@ import dataclasses
 import json
 import math
 import tomllib
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -290,6 +291,8 @@ class Helicopter:
             raise TypeError(f"helicopter description must be a table, got {type(data).__name__}")
         data = dict(data)
         hname = data.pop("name", name or "helicopter")
+        if not isinstance(hname, str):
+            raise TypeError(f"name = {hname!r}: expected a string, got {type(hname).__name__}")
         unknown = sorted(set(data) - set(PART_TYPES))
         if unknown:
             raise ValueError(
@@ -321,7 +324,10 @@ class Helicopter:
                 parts[sec] = typ.from_inputs(**table) if typ is Rotor else typ(**table)
             except TypeError as exc:
                 raise ValueError(f"[{sec}]: {exc}") from None
-        return cls(name=str(hname), **parts)
+        heli = cls(name=str(hname), **parts)
+        for message in plausibility_warnings(heli):
+            warnings.warn(message, PlausibilityWarning, stacklevel=2)
+        return heli
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Helicopter:
@@ -334,6 +340,13 @@ class Helicopter:
             raise FileNotFoundError(f"helicopter file not found: {path}") from None
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"{path}: not valid TOML: {exc}") from None
+        except UnicodeDecodeError as exc:
+            raise ValueError(
+                f"{path}: not a UTF-8 text file (byte {exc.start}: {exc.reason}); TOML files "
+                "must be UTF-8"
+            ) from None
+        except IsADirectoryError:
+            raise ValueError(f"{path}: is a folder, expected a TOML file") from None
         return cls.from_dict(data, name=path.stem)
 
     def to_dict(self) -> dict:
@@ -363,6 +376,127 @@ class Helicopter:
 
 
 G = 9.80665  #: standard gravity (m/s^2)
+
+
+class PlausibilityWarning(UserWarning):
+    """A value inside its allowed range that is implausible for a helicopter (often a unit
+    mistake: a radius in feet, a rotor speed in rpm, a stiffness far too large)."""
+
+
+#: ``(lower, upper)`` of what real helicopters have, for :func:`plausibility_warnings`.
+PLAUSIBLE = {
+    "tip_speed": (120.0, 280.0),  # Omega R, m/s
+    "tail_tip_speed": (80.0, 280.0),  # tail rotor Omega R, m/s
+    "disc_loading": (50.0, 1500.0),  # W / (pi R^2), N/m^2
+    "lock_number": (1.5, 20.0),  # at sea level
+    "lambda_beta": (1.0, 1.5),
+    "solidity": (0.02, 0.25),
+    "gyration_ratio": (0.03, 1.0),  # sqrt(I/m) / R
+    "offset_ratio": (0.0, 1.0),  # |position| / R, for CG and hub positions and heights
+    "arm_ratio": (0.0, 3.0),  # tail arms / R
+}
+
+
+def plausibility_warnings(heli: Helicopter) -> list[str]:
+    """Lines naming the fields of ``heli`` whose values are allowed but implausible.
+
+    Checks (ranges in :data:`PLAUSIBLE`): main and tail-rotor tip speed ``Omega R``, disc
+    loading ``W / (pi R^2)``, Lock number at sea level, ``lambda_beta`` (hub stiffness),
+    solidity, radii of gyration ``sqrt(I/m)`` relative to ``R``, CG and hub offsets and tail
+    arms relative to ``R``. Each line says which field to check and the likely unit mistake.
+    Only concrete scalar values are checked (an empty list otherwise). :meth:`Helicopter.from_dict`
+    and :meth:`Helicopter.from_toml` issue each line as a :class:`PlausibilityWarning`.
+    """
+    leaves = [heli.rotor.radius, heli.rotor.omega, heli.mass.mass, heli.rotor.hub_stiffness]
+    if not all(is_concrete(v) and np.ndim(v) == 0 for v in leaves):
+        return []
+    out = []
+    r, m = heli.rotor, heli.mass
+    R = float(r.radius)
+
+    def outside(key, value):
+        lo, hi = PLAUSIBLE[key]
+        return not (lo <= value <= hi), f"usually {lo:g} to {hi:g}"
+
+    tip = float(r.tip_speed)
+    bad, usual = outside("tip_speed", tip)
+    if bad:
+        out.append(
+            f"rotor.omega * rotor.radius = {tip:.4g} m/s: implausible tip speed ({usual} m/s); "
+            "is rotor.radius in feet (needs m) or rotor.omega in rpm (needs rad/s)?"
+        )
+    dl = float(heli.weight / r.disc_area)
+    bad, usual = outside("disc_loading", dl)
+    if bad:
+        out.append(
+            f"mass.mass g / (pi rotor.radius^2) = {dl:.4g} N/m^2: implausible disc loading "
+            f"({usual} N/m^2); are mass.mass (kg) and rotor.radius (m) in SI units?"
+        )
+    gamma = float(r.lock_number())
+    bad, usual = outside("lock_number", gamma)
+    if bad:
+        out.append(
+            f"rotor.blade_flap_inertia = {float(r.blade_flap_inertia):.4g} kg m^2 gives Lock "
+            f"number {gamma:.4g} at sea level ({usual}); is it the inertia of one blade about "
+            "the flap hinge in kg m^2?"
+        )
+    lb = float(r.lambda_beta)
+    bad, usual = outside("lambda_beta", lb)
+    if bad:
+        out.append(
+            f"rotor.hub_stiffness = {float(r.hub_stiffness):.4g} N m/rad gives lambda_beta = "
+            f"{lb:.4g} ({usual}; hingeless rotors 1.05 to 1.25): is it per blade, in N m/rad?"
+        )
+    sol = float(r.solidity)
+    bad, usual = outside("solidity", sol)
+    if bad:
+        out.append(
+            f"rotor.chord = {float(r.chord):.4g} m gives solidity {sol:.4g} ({usual}); "
+            "are rotor.chord and rotor.radius in m?"
+        )
+    for name in ("Ixx", "Iyy", "Izz"):
+        k = math.sqrt(float(getattr(m, name)) / float(m.mass)) / R
+        bad, usual = outside("gyration_ratio", k)
+        if bad:
+            out.append(
+                f"mass.{name} = {float(getattr(m, name)):.4g} kg m^2: radius of gyration "
+                f"sqrt(I/m) = {k:.3g} R ({usual} R); is it in kg m^2 (not slug ft^2 or lb in^2)?"
+            )
+    positions = {
+        "mass.cg_x": m.cg_x,
+        "rotor.hub_height": r.hub_height,
+        "rotor.hub_x": r.hub_x,
+        "tailplane.height": heli.tailplane.height,
+        "fin.height": heli.fin.height,
+        "tail_rotor.height": heli.tail_rotor.height,
+    }
+    for path, v in positions.items():
+        ratio = abs(float(v)) / R
+        bad, usual = outside("offset_ratio", ratio)
+        if bad:
+            out.append(
+                f"{path} = {float(v):.4g} m is {ratio:.3g} rotor radii ({usual} R); is it in m?"
+            )
+    for path, v in {
+        "tailplane.arm": heli.tailplane.arm,
+        "fin.arm": heli.fin.arm,
+        "tail_rotor.arm": heli.tail_rotor.arm,
+    }.items():
+        ratio = abs(float(v)) / R
+        bad, usual = outside("arm_ratio", ratio)
+        if bad:
+            out.append(
+                f"{path} = {float(v):.4g} m is {ratio:.3g} rotor radii ({usual} R); is it in m?"
+            )
+    tr = heli.tail_rotor
+    tip_t = float(tr.omega * tr.radius)
+    bad, usual = outside("tail_tip_speed", tip_t)
+    if bad:
+        out.append(
+            f"tail_rotor.omega * tail_rotor.radius = {tip_t:.4g} m/s: implausible tip speed "
+            f"({usual} m/s); is tail_rotor.radius in m and tail_rotor.omega in rad/s?"
+        )
+    return out
 
 
 def _meta(cls: type, name: str) -> dict:

@@ -1,4 +1,12 @@
-"""Atomic file writing: a reader sees the old complete file or the new one, never a torn one."""
+"""Atomic file writing: a reader sees the old complete file or the new one, never a torn one.
+
+Every file the project writes goes through :func:`atomic_write_bytes` (results ``.json``,
+``.npz`` and ``.csv``, optimiser checkpoints, TOML, figures): the data goes to a temporary file
+in the same folder, is flushed and ``fsync``-ed, then ``os.replace``-d over the target (atomic on
+POSIX and Windows). A crash or kill at any moment leaves the old complete file (and at most a
+stray ``.NAME.*.tmp``, removed when the writing process can still clean up) or the new one;
+``tests/test_crash_safety.py`` kills writers mid-write to show it.
+"""
 
 from __future__ import annotations
 
@@ -14,7 +22,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            _write_all(fh, data)
             fh.flush()
             os.fsync(fh.fileno())
         # mkstemp creates the file 0600; give it the permissions of an ordinary new file.
@@ -28,6 +36,11 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def _write_all(fh, data: bytes) -> None:
+    """Write ``data`` to the open temporary file (a seam for crash tests)."""
+    fh.write(data)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:

@@ -17,6 +17,12 @@ same function over up to four parameters (speed included) of helicopters of the 
 parameters (by powers of two) and the devices recompile. Chunk sizes are powers of two (times the
 number of devices), at least :data:`MIN_CHUNK` when the budget allows, so small sweeps share one.
 
+**Validity.** Every point gets a reason code, computed inside the compiled program
+(:func:`jaxheli.validity.point_code`: failed trim, non-finite output, advance ratio beyond 0.5
+or 1, roots faster than the flap regressing mode); ``SweepResult.valid`` is ``reasons == 0``,
+``reason_counts()`` counts each reason, ``invalid_points()`` says where, and ``checked=True``
+raises :class:`jaxheli.validity.InvalidPointError` at the first invalid point.
+
 **Memory.** ``memory_budget_bytes`` bounds what the sweep itself allocates: the result arrays
 (``n_points x`` the output bytes of one point) plus, for the chunks in flight, their inputs,
 outputs and XLA temporaries (:func:`chunk_bytes_per_point`). The chunk size is the largest power
@@ -66,6 +72,10 @@ from jax.sharding import PartitionSpec as P
 from jaxheli._pytree import check_value, replace
 from jaxheli.flight import Flight
 from jaxheli.helicopter import PART_TYPES, Helicopter, with_params
+from jaxheli.validity import InvalidPointError, point_code, trim_converged
+from jaxheli.validity import count_reasons as _count_reasons
+from jaxheli.validity import describe as _describe_code
+from jaxheli.validity import summary as _validity_summary
 
 #: Default memory budget of a sweep (bytes): results plus the chunks in flight.
 DEFAULT_MEMORY_BUDGET = 1 << 30
@@ -80,7 +90,7 @@ PIPELINE_DEPTH = 2
 SPEED_AXIS = "speed"
 POINT_AXIS = "point"
 FLIGHT_PATHS = ("flight.speed", "flight.climb_angle", "flight.density")
-MODES = ("grid", "random", "lhs")
+MODES = ("grid", "random", "lhs", "points")
 _DERIVED_RANGES = {
     "tailplane.volume_ratio": {"ge": 0.0, "unit": "-"},
     "rotor.lambda_beta": {"ge": 1.0, "lt": 3.0, "unit": "-"},
@@ -91,7 +101,7 @@ _DERIVED_RANGES = {
 def longitudinal_roots(heli: Helicopter, flight: Flight) -> dict:
     """Roots of the longitudinal model: ``roots`` (of ``A``, 1/s), ``roots_hat`` (of Bramwell's
     ``A_hat``, per unit of ``tau = t/t_hat``), ``t_hat`` (s), ``A`` (4x4, states u, w, q,
-    theta) and the trim's ``converged``."""
+    theta), ``B`` (4x2, inputs B1, theta0, per rad) and the trim's ``converged``."""
     from jaxheli.roots import roots
     from jaxheli.statespace import longitudinal
 
@@ -101,13 +111,14 @@ def longitudinal_roots(heli: Helicopter, flight: Flight) -> dict:
         "roots_hat": roots(m.A_hat),
         "t_hat": m.t_hat,
         "A": m.A,
-        "converged": m.trim.converged,
+        "B": m.B,
+        "converged": trim_converged(m.trim),
     }
 
 
 def lateral_roots(heli: Helicopter, flight: Flight) -> dict:
     """Roots of the lateral model without heading (as :func:`longitudinal_roots`; ``A`` 4x4,
-    states v, p, r, phi)."""
+    states v, p, r, phi; ``B`` 4x2, inputs A1, theta_t)."""
     from jaxheli.roots import roots
     from jaxheli.statespace import lateral
 
@@ -117,7 +128,8 @@ def lateral_roots(heli: Helicopter, flight: Flight) -> dict:
         "roots_hat": roots(m.A_hat),
         "t_hat": m.t_hat,
         "A": m.A,
-        "converged": m.trim.converged,
+        "B": m.B,
+        "converged": trim_converged(m.trim),
     }
 
 
@@ -130,9 +142,12 @@ class SweepResult:
     names then ``"speed"``; random and LHS samples: ``("point",)``). ``coords``: for a grid,
     each axis name to its 1-D values; for a sample, each parameter name to its ``(n,)`` values
     along ``"point"``. ``values``: what ``fn`` returned, a pytree of arrays of shape
-    ``shape + (per-point shape)``. ``valid``: boolean array of ``shape``, False where an output
-    is not finite or a ``converged`` leaf of the output is False. ``info``: chunk size,
-    devices, timings, bytes per point.
+    ``shape + (per-point shape)``. ``valid``: boolean array of ``shape``, False where a point
+    has any reason code. ``reasons``: int32 array of ``shape``, the bit set of
+    :mod:`jaxheli.validity` reasons of each point (0 = valid: ``trim_failed``, ``nonfinite``,
+    ``high_advance_ratio``, ``reversed_flow``, ``flap_bandwidth``); see :meth:`reason_counts`,
+    :meth:`invalid_points` and :meth:`validity_summary`. ``info``: chunk size, devices,
+    timings, bytes per point, and ``reason_counts``.
     """
 
     axes: tuple[str, ...]
@@ -141,6 +156,17 @@ class SweepResult:
     valid: np.ndarray
     mode: str = "grid"
     info: dict = dataclasses.field(default_factory=dict)
+    reasons: np.ndarray | None = None
+
+    def __post_init__(self):
+        self.valid = np.asarray(self.valid, bool)
+        if self.reasons is None:  # results built by hand or read from an older file
+            self.reasons = np.where(self.valid, 0, -1).astype(np.int32)
+        self.reasons = np.asarray(self.reasons, np.int32)
+        if self.reasons.shape != self.valid.shape:
+            raise ValueError(
+                f"SweepResult: reasons of shape {self.reasons.shape} != valid {self.valid.shape}"
+            )
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -152,8 +178,39 @@ class SweepResult:
 
     @property
     def n_invalid(self) -> int:
-        """Points with a non-finite output or an unconverged trim."""
+        """Points with any reason code (failed trim, non-finite output, outside the model)."""
         return int(self.valid.size - np.count_nonzero(self.valid))
+
+    def reason_counts(self) -> dict[str, int]:
+        """Invalid points per reason (a point may count under several); ``"unknown"`` counts
+        invalid points without a recorded code (results from files written before codes)."""
+        counts = _count_reasons(self.reasons)
+        unknown = int(np.count_nonzero(self.reasons < 0))
+        if unknown:
+            counts["unknown"] = unknown
+        return counts
+
+    def invalid_points(self, reason: str | None = None) -> dict[str, np.ndarray]:
+        """Where the invalid points are: ``index`` (``(m, ndim)`` indices into :attr:`shape`),
+        every parameter's value there and their ``reasons`` codes; only points with ``reason``
+        (a :data:`jaxheli.validity.REASONS` name) when given."""
+        from jaxheli.validity import REASONS
+
+        if reason is None:
+            mask = ~self.valid
+        else:
+            if reason not in REASONS:
+                raise ValueError(f"unknown reason {reason!r}: expected one of {list(REASONS)}")
+            mask = (self.reasons > 0) & ((self.reasons & REASONS[reason]) != 0)
+        out = {"index": np.argwhere(mask)}
+        for k, v in self.point_coords().items():
+            out[k] = np.asarray(v)[mask]
+        out["reasons"] = self.reasons[mask]
+        return out
+
+    def validity_summary(self, max_examples: int = 3) -> str:
+        """Text: how many points are invalid, per reason, with example coordinates."""
+        return _validity_summary(self.reasons, self.point_coords(), max_examples)
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -230,6 +287,7 @@ class SweepResult:
         for name, leaf in leaves:
             arrays[f"value:{name}"] = np.asarray(leaf)
         arrays["valid"] = self.valid
+        arrays["reasons"] = self.reasons
         meta = {
             "axes": list(self.axes),
             "mode": self.mode,
@@ -251,10 +309,11 @@ class SweepResult:
             coords = {k: z[f"coord:{k}"] for k in meta["coords"]}
             vals = {k: z[f"value:{k}"] for k in meta["values"]}
             valid = z["valid"]
+            reasons = z["reasons"] if "reasons" in z.files else None
         values: Any = vals
         if meta["structure"] == "array":
             values = vals["value"]
-        return cls(tuple(meta["axes"]), coords, values, valid, meta["mode"], meta["info"])
+        return cls(tuple(meta["axes"]), coords, values, valid, meta["mode"], meta["info"], reasons)
 
 
 def _named_leaves(values) -> list[tuple[str, Any]]:
@@ -306,7 +365,8 @@ def make_points(
     ``flat`` maps each parameter (``"speed"`` for ``speeds``) to its ``(n_points,)`` values in
     C order of ``shape``. A grid is the Cartesian product of the given 1-D values (axes in the
     order given, ``speed`` last); ``"random"`` draws ``n`` points uniformly and ``"lhs"`` a Latin
-    hypercube of ``n`` points, both within the range (min to max) of each given array.
+    hypercube of ``n`` points, both within the range (min to max) of each given array;
+    ``"points"`` takes the arrays (all of one length) as the points themselves.
     """
     if mode not in MODES:
         raise ValueError(f"sweep: unknown mode {mode!r}, expected one of {MODES}")
@@ -319,6 +379,17 @@ def make_points(
         if "flight.speed" in spec or SPEED_AXIS in spec:
             raise ValueError("sweep: give speeds or params['flight.speed'], not both")
         spec[SPEED_AXIS] = _as_values(SPEED_AXIS, speeds)
+    if mode == "points":
+        lengths = {k: len(v) for k, v in spec.items()}
+        if not spec or len(set(lengths.values())) != 1:
+            raise ValueError(
+                f"sweep: mode='points' needs parameter arrays of one length (the points), got "
+                f"lengths {lengths}"
+            )
+        m = next(iter(lengths.values()))
+        if n is not None and n != m:
+            raise ValueError(f"sweep: mode='points' has {m} points, but n = {n!r}")
+        return (POINT_AXIS,), dict(spec), dict(spec), (m,)
     if mode == "grid":
         if n is not None:
             raise ValueError("sweep: n is for mode='random' or 'lhs'; a grid's size is its axes'")
@@ -412,13 +483,15 @@ def _mesh(devices) -> Mesh:
 def _program(fn, treedef, mesh: Mesh):
     """``jit`` of: for each row of ``vals`` (``(C, K)``), the base leaves (``(L + 1,)``, the
     last a spare slot) with entries ``idx`` (``(K,)``) replaced by the row, rebuilt into
-    ``(heli, flight)`` and passed to ``fn``; split over ``mesh`` along the rows."""
+    ``(heli, flight)`` and passed to ``fn``; split over ``mesh`` along the rows. Returns
+    ``(outputs, reason codes)`` (:func:`jaxheli.validity.point_code`, int32 per row)."""
     n_leaves = treedef.num_leaves
 
     def point(base, row, idx):
         leaves = base.at[idx].set(row)
         heli, flight = jax.tree.unflatten(treedef, list(leaves[:n_leaves]))
-        return fn(heli, flight)
+        out = fn(heli, flight)
+        return out, point_code(heli, flight, out)
 
     def chunk(base, vals, idx):
         return jax.vmap(point, in_axes=(None, 0, None))(base, vals, idx)
@@ -564,6 +637,7 @@ def sweep(
     memory_budget_bytes: int = DEFAULT_MEMORY_BUDGET,
     progress: bool | None = None,
     devices: Sequence | None = None,
+    checked: bool = False,
 ) -> SweepResult:
     """Evaluate ``fn(heli, flight)`` over a set of points; see the module docstring.
 
@@ -574,14 +648,20 @@ def sweep(
     ``"flight.density"``...) to values (SI); ``speeds`` are airspeeds in m/s (axis
     ``"speed"``). ``mode="grid"``: every combination, axes in the order given then ``speed``;
     ``"random"`` / ``"lhs"``: ``n`` points drawn (uniform / Latin hypercube, ``seed``) within
-    the range of each array. ``flight`` gives the leaves not swept (default level flight at sea
+    the range of each array; ``"points"``: the given arrays (one length) are the points.
+    ``flight`` gives the leaves not swept (default level flight at sea
     level). ``chunk_size`` (rounded up to a multiple of the number of devices) overrides the
     choice from ``memory_budget_bytes``. ``progress``: a text bar on stderr (default: when
     stderr is a terminal and there is more than one chunk). ``devices``: default
     ``jax.devices()``.
 
-    Returns a :class:`SweepResult`; ``n_invalid`` counts points whose output is not finite or
-    whose ``converged`` output (if ``fn`` returns one, e.g. a trim's) is False.
+    Returns a :class:`SweepResult`; ``n_invalid`` counts points with a reason code
+    (:mod:`jaxheli.validity`): an output not finite, a ``converged`` output (if ``fn`` returns
+    one, e.g. a trim's) False, an advance ratio beyond the model, a ``roots`` output faster
+    than the flap regressing mode. ``reasons`` holds the codes, ``reason_counts()`` the counts
+    per reason, ``invalid_points()`` where they are. ``checked=True`` raises
+    :class:`jaxheli.validity.InvalidPointError` (a ``ValueError``) at the first invalid point
+    (in order), naming its parameters and reasons, instead of returning.
     """
     base_flight = Flight() if flight is None else flight
     axes, coords, flat, shape = make_points(params, speeds, mode=mode, n=n, seed=seed)
@@ -614,7 +694,7 @@ def sweep(
     h1, f1 = jax.tree.unflatten(treedef, list(base[:-1]))
     out1 = jax.eval_shape(fn, h1, f1)
     in_bytes = K * fdtype.itemsize
-    out_bytes = _nbytes_per_point(out1)
+    out_bytes = _nbytes_per_point(out1) + 4  # + the int32 reason code
     result_bytes = n_points * (out_bytes + 1)  # + the valid mask
     temp_guess = _MEASURED.get(fn, TEMP_BYTES_PER_POINT)
     chunk_budget = memory_budget_bytes - result_bytes
@@ -669,33 +749,31 @@ def sweep(
     n_chunks = math.ceil(n_points / C)
     out_leaves, out_treedef = jax.tree.flatten(out1)
     results = [np.empty((n_points, *x.shape), x.dtype) for x in out_leaves]
-    conv_idx = [
-        i
-        for i, (path, _) in enumerate(jax.tree_util.tree_flatten_with_path(out1)[0])
-        if path and _key_name(path[-1]) == "converged"
-    ]
-    valid = np.ones(n_points, bool)
+    codes = np.zeros(n_points, np.int32)
     show = progress if progress is not None else (n_chunks > 1 and _isatty(sys.stderr))
     bar = _Progress(n_points, bool(show))
     multi = jax.process_count() > 1
 
     def collect(out, start: int):
         stop = min(start + C, n_points)
-        leaves = jax.tree.leaves(out)
+        leaves = jax.tree.leaves(out)  # fn's leaves, then the reason codes
         if multi:  # pragma: no cover - needs several hosts
             from jax.experimental import multihost_utils
 
             leaves = multihost_utils.process_allgather(leaves, tiled=True)
-        ok = np.ones(stop - start, bool)
-        for i, (dst, leaf) in enumerate(zip(results, leaves, strict=True)):
-            host = np.asarray(leaf)[: stop - start]
-            dst[start:stop] = host
-            if i in conv_idx:
-                ok &= host.reshape(stop - start, -1).all(axis=1)
-            elif np.issubdtype(host.dtype, np.inexact):
-                ok &= np.isfinite(host).reshape(stop - start, -1).all(axis=1)
-        valid[start:stop] = ok
+        for dst, leaf in zip(results, leaves[:-1], strict=True):
+            dst[start:stop] = np.asarray(leaf)[: stop - start]
+        codes[start:stop] = np.asarray(leaves[-1])[: stop - start]
         bar.update(stop)
+        if checked:
+            bad = np.flatnonzero(codes[start:stop])
+            if bad.size:
+                i = start + int(bad[0])
+                at = ", ".join(f"{k} = {flat[k][i]:.6g}" for k in names) or "the only point"
+                bar.close(stop)
+                raise InvalidPointError(
+                    f"sweep: point {i} ({at}) is invalid: {_describe_code(codes[i])}"
+                )
 
     t0 = time.perf_counter()
     pending = None
@@ -717,6 +795,7 @@ def sweep(
     bar.close(n_points)
 
     values = jax.tree.unflatten(out_treedef, [r.reshape(shape + r.shape[1:]) for r in results])
+    valid = codes == 0
     info = {
         "n_points": n_points,
         "chunk_size": C,
@@ -735,8 +814,10 @@ def sweep(
         "compile_s": compile_s,
         "run_s": run_s,
         "points_per_s": n_points / run_s if run_s > 0 else float("inf"),
+        "n_invalid": int(n_points - np.count_nonzero(valid)),
+        "reason_counts": _count_reasons(codes),
     }  # fmt: skip
-    return SweepResult(axes, coords, values, valid.reshape(shape), mode, info)
+    return SweepResult(axes, coords, values, valid.reshape(shape), mode, info, codes.reshape(shape))
 
 
 def _isatty(stream) -> bool:

@@ -128,6 +128,42 @@ class Param:
         return self._unit(x)
 
 
+#: Allowed ranges of the derived design parameters (stored leaves carry theirs).
+_DERIVED_RANGES = {
+    "tailplane.volume_ratio": {"ge": 0.0, "unit": "-"},
+    "rotor.lambda_beta": {"ge": 1.0, "lt": 3.0, "unit": "-"},
+}
+
+
+def check_param_bounds(p: Param) -> None:
+    """Raise ValueError for a :class:`Param` whose path is not a helicopter leaf or whose
+    bounds leave the leaf's allowed range (naming the path, the bounds and the range).
+
+    A bound may equal an open limit (``rotor.hinge_offset`` up to 0.3): the sigmoid
+    reparametrisation never reaches it.
+    """
+    from jaxheli._pytree import range_text
+    from jaxheli.helicopter import PART_TYPES
+
+    sec, _, key = p.path.partition(".")
+    if p.path in _DERIVED_RANGES:
+        meta = _DERIVED_RANGES[p.path]
+    else:
+        typ = PART_TYPES.get(sec)
+        if typ is None or key not in typ._data_fields:
+            allowed = sorted(PART_TYPES) if typ is None else sorted(typ._data_fields)
+            where = "sections are" if typ is None else f"[{sec}] has"
+            raise ValueError(f"design parameter {p.path!r}: unknown path ({where} {allowed})")
+        meta = next(f.metadata for f in dataclasses.fields(typ) if f.name == key)
+    lo_lim = meta.get("gt") if meta.get("gt") is not None else meta.get("ge")
+    hi_lim = meta.get("lt") if meta.get("lt") is not None else meta.get("le")
+    if (lo_lim is not None and p.lower < lo_lim) or (hi_lim is not None and p.upper > hi_lim):
+        raise ValueError(
+            f"design parameter {p.path}: bounds {p.lower:g}:{p.upper:g} leave its allowed "
+            f"range ({range_text(meta)})"
+        )
+
+
 # --------------------------------------------------------------------------- gains
 @dataclasses.dataclass(frozen=True)
 class Gains:
@@ -208,6 +244,8 @@ class DesignSpace:
                     f"{kind.n_states}) (inputs {kind.inputs} x states {kind.states})"
                 )
             object.__setattr__(self, "fixed_gains", tuple(tuple(float(x) for x in r) for r in fk))
+        for p in params:
+            check_param_bounds(p)
         paths = [p.path for p in params]
         dup = sorted({p for p in paths if paths.count(p) > 1})
         if dup:

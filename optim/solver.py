@@ -221,7 +221,13 @@ class State(NamedTuple):
 
 
 class StepOut(NamedTuple):
-    """Per-start output of one step, for the history and the reports."""
+    """Per-start output of one step, for the history and the reports.
+
+    ``n_trim_failed``: speeds whose trim failed or whose matrices were not finite (charged
+    :data:`optim.goals.TRIM_FAILURE_COST`; their matrices are never used); ``nonfinite``:
+    the objective or its gradient was not finite, so no step was taken (the start stops with
+    status ``"not finite"``).
+    """
 
     value: jax.Array
     grad: Design
@@ -229,6 +235,8 @@ class StepOut(NamedTuple):
     n_feasible: jax.Array
     active: jax.Array
     aux: Aux
+    n_trim_failed: jax.Array
+    nonfinite: jax.Array
 
 
 @functools.cache
@@ -313,6 +321,8 @@ def _compiled(space: DesignSpace, structure: GoalStructure, config: SolverConfig
             n_feasible=jnp.sum(aux.report.feasible.astype(jnp.int32)),
             active=~state.done,
             aux=aux,
+            n_trim_failed=jnp.sum((~aux.report.converged).astype(jnp.int32)),
+            nonfinite=~finite,
         )
         return out_state, out
 
@@ -464,8 +474,11 @@ class Result:
     best design meets every check at every speed) and ``feasible_per_speed``;
     ``outside_model`` (some closed-loop root exceeds the quasi-static flapping bound);
     ``starts`` one summary per start; ``history`` per step and start (``value``,
-    ``grad_norm``, ``n_feasible`` speeds; NaN once a start has stopped); ``wall_time_s`` for
+    ``grad_norm``, ``n_feasible`` speeds; NaN once a start has stopped; ``n_trim_failed``
+    speeds whose trim failed, charged a fixed cost instead of their matrices; ``nonfinite``
+    steps not taken because the objective or gradient was not finite); ``wall_time_s`` for
     this call, ``first_step_s`` (the first step, compile included), ``steps_per_s``.
+    :meth:`invalid_steps` counts the steps that met invalid points.
     """
 
     space: DesignSpace
@@ -504,6 +517,22 @@ class Result:
     @property
     def objective(self) -> float:
         return self.after.objective
+
+    def invalid_steps(self) -> dict[str, int]:
+        """Over all starts' active steps: ``trim_failed`` (steps at which some speed's trim
+        failed), ``trim_failed_points`` (speed evaluations with a failed trim) and
+        ``nonfinite`` (steps not taken: objective or gradient not finite)."""
+        h = self.history
+        act = np.asarray(h.get("active", np.zeros(0)), bool)
+        ntf = np.asarray(h.get("n_trim_failed", np.zeros(act.shape)))
+        nnf = np.asarray(h.get("nonfinite", np.zeros(act.shape)), bool)
+        if act.size == 0 or ntf.shape != act.shape or nnf.shape != act.shape:
+            return {"trim_failed": 0, "trim_failed_points": 0, "nonfinite": 0}
+        return {
+            "trim_failed": int(np.count_nonzero(act & (ntf > 0))),
+            "trim_failed_points": int(np.sum(np.where(act, ntf, 0))),
+            "nonfinite": int(np.count_nonzero(act & nnf)),
+        }
 
     def summary(self) -> str:
         """Human-readable before/after report."""
@@ -544,6 +573,18 @@ class Result:
                 "WARNING: closed-loop roots beyond the quasi-static flapping bandwidth: the "
                 "result is outside the model"
             )
+        bad = self.invalid_steps()
+        if bad["trim_failed"]:
+            lines.append(
+                f"NOTE: {bad['trim_failed']} step(s) (over all starts) met a failed trim at "
+                f"{bad['trim_failed_points']} speed evaluation(s); those speeds were charged "
+                "the trim-failure cost, their matrices were not used"
+            )
+        if bad["nonfinite"]:
+            lines.append(
+                f"NOTE: {bad['nonfinite']} start(s) stopped at a non-finite objective or "
+                "gradient (no step taken there; status 'not finite')"
+            )
         if self.message:
             lines.append(self.message)
         return "\n".join(lines)
@@ -573,6 +614,7 @@ class Result:
             "before": self.before.to_dict(),
             "after": self.after.to_dict(),
             "history": {k: _jsonable(v) for k, v in self.history.items()},
+            "invalid_steps": self.invalid_steps(),
             "helicopter": self.helicopter.name,
             "message": self.message,
         }
@@ -783,7 +825,14 @@ def place_roots(
             "lr_final": lr_final,
         },
     )
-    hist = {"value": [], "grad_norm": [], "n_feasible": [], "active": []}
+    hist = {
+        "value": [],
+        "grad_norm": [],
+        "n_feasible": [],
+        "active": [],
+        "n_trim_failed": [],
+        "nonfinite": [],
+    }
     state = state0
     if resume:
         if ckpt is None:
@@ -797,6 +846,12 @@ def place_roots(
                 )
             if not (np.array_equal(p0, initial.params) and np.array_equal(g0, initial.gains)):
                 raise ValueError(f"checkpoint {ckpt}: the initial designs differ from this run's")
+            missing = sorted(set(hist) - set(h))
+            if missing:
+                raise ValueError(
+                    f"checkpoint {ckpt} lacks history {missing} (written by an older version): "
+                    "delete it or run without resume"
+                )
             hist = {k: list(np.asarray(h[k])) for k in hist}
 
     # "before": the initial designs, evaluated by the same compiled step
@@ -822,6 +877,8 @@ def place_roots(
             hist["grad_norm"].append(np.asarray(o.grad_norm))
             hist["n_feasible"].append(np.asarray(o.n_feasible))
             hist["active"].append(np.asarray(o.active))
+            hist["n_trim_failed"].append(np.asarray(o.n_trim_failed))
+            hist["nonfinite"].append(np.asarray(o.nonfinite))
         pending.clear()
 
     def all_done() -> bool:

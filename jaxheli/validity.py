@@ -1,0 +1,212 @@
+"""Validity of computed points: reason codes that survive ``jit`` and ``vmap``, and a checked mode.
+
+Inside ``jit``/``vmap`` a computation cannot raise, so a failed trim or a NaN would flow
+silently into an optimiser or a sweep. Every point therefore gets an integer *reason code*, a
+bit set of the reasons below (0 = valid), computed inside the compiled program from the
+helicopter, the flight condition and what the function returned:
+
+======================  =====  ============================================================
+reason                  bit    meaning
+======================  =====  ============================================================
+``trim_failed``         1      a ``converged`` output is False (trim residual above tolerance)
+``nonfinite``           2      some floating-point output is NaN or infinite
+``high_advance_ratio``  4      ``|mu| = |V| / (Omega R) >`` :data:`MU_MAX` (0.5): beyond the
+                               small-mu expansions of the rotor model (MODEL.md 4)
+``reversed_flow``       8      ``|mu| >`` :data:`MU_REVERSED` (1.0): the reversed-flow circle
+                               (diameter mu R) covers the whole retreating blade
+``flap_bandwidth``      16     a root in a ``roots`` output is faster than
+                               :data:`BANDWIDTH_FRACTION` gamma Omega / 16 (1/s), the flap
+                               regressing mode: quasi-static flapping is invalid (MODEL.md 8)
+======================  =====  ============================================================
+
+:func:`point_code` computes the code (traceable); :func:`reason_names` and :func:`describe`
+decode it on the host; :func:`count_reasons` counts points per reason. :func:`checked` wraps a
+function of ``(heli, flight)`` so that it raises :class:`InvalidPointError` (a ``ValueError``)
+on an invalid point, through :mod:`jax.experimental.checkify`; :func:`jaxheli.sweep` has
+``checked=True``, which stops at the first chunk with an invalid point and names it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+#: Reason bits, in the order they are reported.
+TRIM_FAILED = 1
+NONFINITE = 2
+HIGH_ADVANCE_RATIO = 4
+REVERSED_FLOW = 8
+FLAP_BANDWIDTH = 16
+REASONS: dict[str, int] = {
+    "trim_failed": TRIM_FAILED,
+    "nonfinite": NONFINITE,
+    "high_advance_ratio": HIGH_ADVANCE_RATIO,
+    "reversed_flow": REVERSED_FLOW,
+    "flap_bandwidth": FLAP_BANDWIDTH,
+}
+#: One line per reason, for reports and error messages.
+REASON_TEXT: dict[str, str] = {
+    "trim_failed": "trim did not converge (scaled residual above tolerance)",
+    "nonfinite": "an output is NaN or infinite",
+    "high_advance_ratio": "advance ratio |mu| > 0.5: outside the rotor model's validity",
+    "reversed_flow": "advance ratio |mu| > 1: reversed flow covers the retreating blade",
+    "flap_bandwidth": "a root is faster than the flap regressing mode (gamma Omega / 16): "
+    "quasi-static flapping invalid",
+}
+#: Advance ratio beyond which a point is flagged ``high_advance_ratio``.
+MU_MAX = 0.5
+#: Advance ratio beyond which a point is flagged ``reversed_flow``.
+MU_REVERSED = 1.0
+#: A root with ``|lambda| > BANDWIDTH_FRACTION gamma Omega / 16`` is flagged ``flap_bandwidth``.
+BANDWIDTH_FRACTION = 1.0
+
+
+#: Trim tolerance (max scaled residual) in float32, where the float64 tolerance
+#: :data:`jaxheli.trim.TRIM_TOLERANCE` (1e-9) is below the rounding (eps32 ~ 1.2e-7): the
+#: float32 residuals of converged trims of the presets are 1e-9 to 5e-7 (docs/PRECISION.md).
+TRIM_TOLERANCE_F32 = 1e-5
+
+
+def trim_tolerance(dtype) -> float:
+    """Trim tolerance for a residual of ``dtype``: :data:`jaxheli.trim.TRIM_TOLERANCE` in
+    float64, :data:`TRIM_TOLERANCE_F32` in float32 (and narrower)."""
+    from jaxheli.trim import TRIM_TOLERANCE
+
+    return TRIM_TOLERANCE if jnp.finfo(dtype).bits >= 64 else TRIM_TOLERANCE_F32
+
+
+def trim_converged(t) -> jax.Array:
+    """Whether a :class:`~jaxheli.Trim` converged, with the tolerance of its precision
+    (identical to ``t.converged`` in float64; traceable)."""
+    res = jnp.asarray(t.residual)
+    return jnp.isfinite(res) & (res < trim_tolerance(res.dtype))
+
+
+class InvalidPointError(ValueError):
+    """Raised by checked mode (:func:`checked`, ``sweep(checked=True)``) on an invalid point."""
+
+
+def _key_name(k) -> str:
+    for attr in ("name", "key", "idx"):
+        if hasattr(k, attr):
+            return str(getattr(k, attr))
+    return str(k)
+
+
+def point_code(heli, flight, out: Any = None) -> jax.Array:
+    """The reason code (int32 scalar, 0 = valid) of one point; traceable (jit, vmap, grad-free).
+
+    ``heli``, ``flight``: the point's :class:`~jaxheli.Helicopter` and :class:`~jaxheli.Flight`
+    (scalar leaves). ``out``: what was computed there, a pytree; leaves named ``converged``
+    (last key of their path) are trim flags, a leaf named ``roots`` (complex, 1/s) is checked
+    against the flap bandwidth, every floating-point leaf must be finite.
+    """
+    code = jnp.zeros((), jnp.int32)
+    omega_r = heli.rotor.omega * heli.rotor.radius
+    mu = jnp.abs(flight.speed) / omega_r
+    code = code | jnp.where(mu > MU_MAX, HIGH_ADVANCE_RATIO, 0)
+    code = code | jnp.where(mu > MU_REVERSED, REVERSED_FLOW, 0)
+    if out is None:
+        return code
+    flat, _ = jax.tree_util.tree_flatten_with_path(out)
+    for path, leaf in flat:
+        leaf = jnp.asarray(leaf)
+        name = _key_name(path[-1]) if path else ""
+        if name == "converged":
+            code = code | jnp.where(jnp.all(leaf), 0, TRIM_FAILED)
+            continue
+        if jnp.issubdtype(leaf.dtype, jnp.inexact):
+            code = code | jnp.where(jnp.all(jnp.isfinite(leaf)), 0, NONFINITE)
+        if name == "roots" and jnp.issubdtype(leaf.dtype, jnp.inexact):
+            bound = BANDWIDTH_FRACTION * heli.rotor.lock_number(flight.density) * heli.rotor.omega
+            bound = bound / 16.0
+            fast = jnp.any(jnp.abs(leaf) > bound)
+            code = code | jnp.where(fast, FLAP_BANDWIDTH, 0)
+    return code.astype(jnp.int32)
+
+
+def reason_names(code: int) -> list[str]:
+    """The reason names set in one ``code`` (empty for a valid point)."""
+    code = int(code)
+    return [name for name, bit in REASONS.items() if code & bit]
+
+
+def describe(code: int) -> str:
+    """A readable line for one ``code``: ``"valid"`` or the reasons joined by ``"; "``."""
+    names = reason_names(code)
+    if not names:
+        return "valid"
+    return "; ".join(f"{n} ({REASON_TEXT[n]})" for n in names)
+
+
+def count_reasons(codes) -> dict[str, int]:
+    """Number of points flagged with each reason (a point may have several), every reason
+    listed (zeros included)."""
+    codes = np.asarray(codes).astype(np.int64)
+    codes = np.where(codes > 0, codes, 0)  # negative: invalid without a recorded reason
+    return {name: int(np.count_nonzero(codes & bit)) for name, bit in REASONS.items()}
+
+
+def summary(codes, coords: Mapping[str, np.ndarray] | None = None, max_examples: int = 3) -> str:
+    """Text report: how many points are invalid, per reason, and where (the first
+    ``max_examples`` points of each reason with their coordinates, ``coords`` mapping names to
+    arrays of the shape of ``codes``)."""
+    codes = np.asarray(codes).astype(np.int64)
+    n = codes.size
+    bad = int(np.count_nonzero(codes))
+    lines = [f"{bad:,} of {n:,} points invalid"]
+    unknown = int(np.count_nonzero(codes < 0))
+    if unknown:
+        lines.append(f"  {unknown:,} without a recorded reason (e.g. a file written before codes)")
+    codes = np.where(codes > 0, codes, 0)
+    for name, count in count_reasons(codes).items():
+        if not count:
+            continue
+        lines.append(f"  {name}: {count:,} ({REASON_TEXT[name]})")
+        where = np.flatnonzero(codes.ravel() & REASONS[name])[:max_examples]
+        for i in where:
+            if coords:
+                at = ", ".join(f"{k}={np.asarray(v).ravel()[i]:.6g}" for k, v in coords.items())
+            else:
+                at = f"index {np.unravel_index(i, codes.shape)}"
+            lines.append(f"    e.g. {at}")
+    return "\n".join(lines)
+
+
+def checked(fn: Callable, *, vmap: bool = False, jit: bool = True) -> Callable:
+    """``fn(heli, flight)`` that raises :class:`InvalidPointError` on an invalid point.
+
+    The returned function computes ``out = fn(heli, flight)`` and :func:`point_code` of it
+    under :func:`jax.experimental.checkify.checkify` (so it works inside the compiled
+    program, one check per reason) and raises, naming the reason, when any point is invalid;
+    otherwise it returns ``out``. ``vmap=True`` maps over a leading batch axis of every leaf of
+    ``heli`` and ``flight`` (build the batch with :func:`jaxheli.with_params`, which does not
+    validate). ``jit`` compiles it (once per input shapes).
+    """
+    from jax.experimental import checkify
+
+    def one(heli, flight):
+        out = fn(heli, flight)
+        code = point_code(heli, flight, out)
+        for name, bit in REASONS.items():
+            checkify.check((code & bit) == 0, f"invalid point: {name}: {REASON_TEXT[name]}")
+        return out
+
+    body = jax.vmap(one) if vmap else one
+    run = checkify.checkify(body)
+    if jit:
+        run = jax.jit(run)
+
+    def wrapper(heli, flight):
+        err, out = run(heli, flight)
+        msg = err.get()
+        if msg is not None:
+            raise InvalidPointError(msg.split(" (`check` failed)")[0].split("\n")[0])
+        return out
+
+    wrapper.__doc__ = f"Checked version of {getattr(fn, '__name__', 'fn')} (raises on invalid)."
+    return wrapper
