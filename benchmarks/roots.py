@@ -14,8 +14,15 @@ batches cut to keep the run short on a 2-core CPU) and each backend (``lapack``,
   :func:`jaxheli.modes.assignment`.
 
 Times are the best of a few calls after compilation (compile time reported apart), in
-microseconds per matrix. ``python -m benchmarks.roots [--quick] [--out PATH]``; ``--quick``
-runs n = 4 at a batch of 256 (a smoke test). Results go to ``benchmarks/results/roots.json``.
+microseconds per matrix, wall clock; beside them the ratios that the targets are stated in:
+``np/fwd`` = numpy time / forward time (target for 4x4: >= 5) and ``g/f`` = gradient time /
+forward time (target <= 4). NumPy is timed again after the backends of each (n, batch) and the
+faster of its two timings is used, so that a change of machine load during the run does not
+favour the backends. The machine is shared: ``os.getloadavg()`` is recorded at the start and
+at the end of the run (and per row), with the machine, JAX version and CPU count.
+``python -m benchmarks.roots [--quick] [--out PATH]``; ``--quick`` runs n = 4 at batches of
+1000 and 1e4 (about half a minute, mostly compilation). Results go to
+``benchmarks/results/roots.json``.
 """
 
 from __future__ import annotations
@@ -37,7 +44,11 @@ BATCHES = (1_000, 100_000)
 #: depends on the batch beyond 1e4 there).
 REDUCED = {(8, 100_000): 30_000, (12, 100_000): 20_000}
 QUICK_SIZES = (4,)
-QUICK_BATCHES = (256,)
+QUICK_BATCHES = (1_000, 10_000)
+#: The targets of the issue: 4x4 forward at least this much faster than numpy ...
+TARGET_NUMPY_OVER_FORWARD = 5.0
+#: ... and a gradient at most this many times the forward cost.
+TARGET_GRADIENT_OVER_FORWARD = 4.0
 TEMPERATURE = 0.05
 #: Small batches are repeated until about this much time is spent.
 MIN_TIMED_S = 0.5
@@ -77,15 +88,23 @@ def machine_info() -> dict:
     }
 
 
-def _best(fn, *args, repeats: int = 2) -> float:
+def _load() -> list[float] | None:
+    return list(os.getloadavg()) if hasattr(os, "getloadavg") else None
+
+
+def _best(fn, *args, repeats: int = 3) -> tuple[float, float]:
+    """Best wall-clock time and best process CPU time (s) of ``fn(*args)`` over the calls (on
+    a loaded machine the CPU time, all threads, is the steadier of the two)."""
     import jax
 
     times: list[float] = []
+    cpu: list[float] = []
     while len(times) < repeats or (sum(times) < MIN_TIMED_S and len(times) < MAX_REPEATS):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         jax.block_until_ready(fn(*args))
         times.append(time.perf_counter() - t0)
-    return min(times)
+        cpu.append(time.process_time() - c0)
+    return min(times), min(cpu)
 
 
 def _compiled(fn, *args):
@@ -108,7 +127,7 @@ def _accuracy(lam, As) -> float:
     return worst
 
 
-def run(sizes=SIZES, batches=BATCHES, repeats: int = 2, seed: int = 0) -> dict:
+def run(sizes=SIZES, batches=BATCHES, repeats: int = 3, seed: int = 0) -> dict:
     """Run the benchmark; return the results as a JSON-ready dict."""
     import jax
 
@@ -123,17 +142,17 @@ def run(sizes=SIZES, batches=BATCHES, repeats: int = 2, seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
     rows: list[dict] = []
     t_start = time.perf_counter()
+    machine = machine_info()  # the load average at the start
     for n in sizes:
         methods = [m for m in METHODS if m != "closed" or n <= 4]
         for batch in batches:
             size = REDUCED.get((n, batch), batch)
             As = rng.standard_normal((size, n, n))
             x = jnp.asarray(As)
-            t_np = _best(np.linalg.eigvals, As, repeats=repeats)
-            rows.append(
-                {"n": n, "batch": batch, "run_batch": size, "method": "numpy.linalg.eigvals"}
-                | {"forward_us": t_np / size * 1e6}
-            )
+            t_np, c_np = _best(np.linalg.eigvals, As, repeats=repeats)
+            np_row = {"n": n, "batch": batch, "run_batch": size, "method": "numpy.linalg.eigvals"}
+            rows.append(np_row)
+            backend_rows = []
             for method in methods:
                 fwd = jax.jit(jax.vmap(lambda A, m=method: jaxheli.roots(A, m)))
 
@@ -144,8 +163,8 @@ def run(sizes=SIZES, batches=BATCHES, repeats: int = 2, seed: int = 0) -> dict:
                 grad = jax.jit(jax.grad(total))
                 cf, tcf = _compiled(fwd, x)
                 cg, tcg = _compiled(grad, x)
-                t_f = _best(cf, x, repeats=repeats)
-                t_g = _best(cg, x, repeats=repeats)
+                t_f, c_f = _best(cf, x, repeats=repeats)
+                t_g, c_g = _best(cg, x, repeats=repeats)
                 row = {
                     "n": n,
                     "batch": batch,
@@ -154,16 +173,29 @@ def run(sizes=SIZES, batches=BATCHES, repeats: int = 2, seed: int = 0) -> dict:
                     "forward_us": t_f / size * 1e6,
                     "gradient_us": t_g / size * 1e6,
                     "gradient_over_forward": t_g / t_f,
-                    "numpy_over_forward": t_np / t_f,
+                    "forward_cpu_us": c_f / size * 1e6,
+                    "gradient_cpu_us": c_g / size * 1e6,
                     "compile_forward_s": tcf,
                     "compile_gradient_s": tcg,
+                    "load_average": _load(),
                 }
                 if batch == batches[0]:
                     k = min(size, 1000)
                     row["max_error_rel_norm"] = _accuracy(np.asarray(cf(x))[:k], As[:k])
                 rows.append(row)
+                backend_rows.append(row)
+            # NumPy again after the backends: the faster of the two (load changes during a run)
+            t_np2, c_np2 = _best(np.linalg.eigvals, As, repeats=repeats)
+            t_np, c_np = min(t_np, t_np2), min(c_np, c_np2)
+            np_row["forward_us"] = t_np / size * 1e6
+            np_row["forward_cpu_us"] = c_np / size * 1e6
+            np_row["load_average"] = _load()
+            print(_format_row(np_row), flush=True)
+            for row in backend_rows:
+                row["numpy_over_forward"] = t_np / size * 1e6 / row["forward_us"]
+                row["numpy_over_forward_cpu"] = c_np / size * 1e6 / row["forward_cpu_us"]
+                row["gradient_over_forward_cpu"] = row["gradient_cpu_us"] / row["forward_cpu_us"]
                 print(_format_row(row), flush=True)
-            print(_format_row(rows[-len(methods) - 1]), flush=True)
     return {
         "benchmark": "roots",
         "description": (
@@ -172,7 +204,12 @@ def run(sizes=SIZES, batches=BATCHES, repeats: int = 2, seed: int = 0) -> dict:
             "numpy.linalg.eigvals on the same stack; Gaussian random matrices, float64"
         ),
         "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": machine_info(),
+        "machine": machine,
+        "load_average_end": _load(),
+        "targets": {
+            "numpy_over_forward_4x4_min": TARGET_NUMPY_OVER_FORWARD,
+            "gradient_over_forward_max": TARGET_GRADIENT_OVER_FORWARD,
+        },
         "reduced_batches": {f"{n}x{n} batch {b}": r for (n, b), r in REDUCED.items()},
         "repeats": repeats,
         "results": rows,
@@ -183,33 +220,79 @@ def run(sizes=SIZES, batches=BATCHES, repeats: int = 2, seed: int = 0) -> dict:
 def _format_row(r: dict) -> str:
     size = f"{r['n']}x{r['n']}"
     batch = str(r["batch"]) + ("" if r["run_batch"] == r["batch"] else f" (ran {r['run_batch']})")
-    txt = f"{size:>6} {batch:>17} {r['method']:>20} {r['forward_us']:>9.2f}"
+    txt = f"{size:>6} {batch:>17} {r['method']:>20} {r['forward_us']:>9.3f}"
     if "gradient_us" in r:
-        txt += f" {r['gradient_us']:>9.2f} {r['gradient_over_forward']:>7.2f}x"
+        txt += f" {r['gradient_us']:>9.3f} {r['gradient_over_forward']:>7.2f}x"
         txt += f" {r['numpy_over_forward']:>8.2f}x"
-        if "max_error_rel_norm" in r:
-            txt += f" {r['max_error_rel_norm']:>9.1e}"
+        txt += f" {r['max_error_rel_norm']:>9.1e}" if "max_error_rel_norm" in r else f"{'':>10}"
+        if "numpy_over_forward_cpu" in r:
+            txt += f" {r['numpy_over_forward_cpu']:>8.2f}x {r['gradient_over_forward_cpu']:>7.2f}x"
+    else:
+        txt += f" {'':>9} {'':>8} {'':>9} {'':>9} {'':>9} {'':>8}"
+    if r.get("load_average"):
+        txt += f" {r['load_average'][0]:>5.1f}"
     return txt
 
 
 HEADER = (
     f"{'size':>6} {'batch':>17} {'method':>20} {'fwd us':>9} {'grad us':>9} {'g/f':>8}"
-    f" {'np/fwd':>9} {'max err':>9}"
+    f" {'np/fwd':>9} {'max err':>9} {'np/f cpu':>9} {'g/f cpu':>8} {'load':>5}"
 )
 
 
 def format_results(res: dict) -> str:
     lines = [HEADER] + [_format_row(r) for r in res["results"]]
     m = res["machine"]
+    la0, la1 = m.get("load_average"), res.get("load_average_end")
+    load = "" if not la0 else f"; load average {la0[0]:.2f} at start, {la1[0]:.2f} at end"
     lines.append(
         f"({m['cpu_model']}, {m['cpu_count']} CPUs, jax {m['jax']}, backend {m['backend']};"
-        f" {res['wall_s']:.0f} s)"
+        f" {res['wall_s']:.0f} s{load})"
     )
+    lines.append(
+        f"np/fwd: numpy.linalg.eigvals time / forward time (target >= "
+        f"{TARGET_NUMPY_OVER_FORWARD:g} at 4x4); g/f: gradient / forward (target <= "
+        f"{TARGET_GRADIENT_OVER_FORWARD:g}); wall clock; the 'cpu' columns: the same ratios of "
+        "process CPU time (steadier on a loaded machine); load: 1-min load average"
+    )
+    lines.extend(_target_summary(res["results"]))
     return "\n".join(lines)
 
 
+def _target_summary(rows: list[dict]) -> list[str]:
+    """One line per target: which (n, batch, backend) meet it."""
+    out = []
+    fwd = [r for r in rows if r["n"] == 4 and "numpy_over_forward" in r]
+    if fwd:
+        best = max(fwd, key=lambda r: r["numpy_over_forward"])
+        ok = [
+            f"{r['method']}@{r['batch']}"
+            for r in fwd
+            if r["numpy_over_forward"] >= TARGET_NUMPY_OVER_FORWARD
+        ]
+        out.append(
+            f"4x4 forward >= {TARGET_NUMPY_OVER_FORWARD:g}x numpy: "
+            f"{'met by ' + ', '.join(ok) if ok else 'not met'}"
+            f" (best {best['numpy_over_forward']:.2f}x, {best['method']}, batch {best['batch']})"
+        )
+    grads = [r for r in rows if "gradient_over_forward" in r]
+    bad = [
+        f"{r['n']}x{r['n']} {r['method']}@{r['batch']} {r['gradient_over_forward']:.1f}x"
+        for r in grads
+        if r["gradient_over_forward"] > TARGET_GRADIENT_OVER_FORWARD
+    ]
+    if grads:
+        out.append(
+            f"gradient <= {TARGET_GRADIENT_OVER_FORWARD:g}x forward: "
+            + ("met everywhere" if not bad else "not met for " + ", ".join(bad))
+        )
+    return out
+
+
 def main(quick: bool = False, out: Path | str | None = DEFAULT_OUT) -> dict:
-    """Run (``quick``: n = 4 at a batch of 256), print a table, write JSON to ``out``."""
+    """Run (``quick``: n = 4 only, batches 1e3 and 1e4), print a table, write JSON to ``out``.
+
+    Called by ``benchmarks/__main__.py`` as ``main(quick=...)``."""
     print(HEADER, flush=True)
     if quick:
         res = run(QUICK_SIZES, QUICK_BATCHES)
@@ -233,7 +316,7 @@ def cli(argv=None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m benchmarks.roots", description=__doc__.splitlines()[0]
     )
-    p.add_argument("--quick", action="store_true", help="n = 4 at a batch of 256 (a smoke test)")
+    p.add_argument("--quick", action="store_true", help="n = 4 only (batches 1e3, 1e4)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (%(default)s)")
     args = p.parse_args(argv)
     main(quick=args.quick, out=args.out)

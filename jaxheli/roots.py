@@ -13,8 +13,11 @@ roots have an imaginary part of exactly 0). Three backends, ``method=``:
   two), Householder reduction to Hessenberg form, the characteristic polynomial of the
   Hessenberg matrix by La Budde's recursion, and the Aberth-Ehrlich simultaneous iteration from
   Newton-polygon starting points, stopped on a rounding-error criterion (6-20 iterations).
-* ``"closed"``: pure XLA for ``n <= 4``: the same polynomial, solved in closed form (quadratic,
-  Cardano, Ferrari; real arithmetic) and polished by two Aberth steps; straight-line code.
+* ``"closed"``: pure XLA for ``n <= 4``: the characteristic polynomial from the sums of the
+  principal minors (exactly invariant under balancing, so none is done), solved in closed
+  form (quadratic, Cardano, Ferrari; real arithmetic) and polished by two Aberth steps;
+  straight-line code on the entries, its derivative too (batched, about 0.3 us a 4x4 matrix on
+  a 2-core CPU, 7-8x faster than batched ``numpy.linalg.eigvals``; ``benchmarks/roots.py``).
 
 Accuracy of the pure-XLA backends in float64 against ``numpy.linalg.eigvals``
 (``tests/test_roots_robust.py``, bounds about ten times the worst case seen): ``max |error| <=
@@ -80,6 +83,7 @@ roots; growing / decaying roots), with zero gradient there. :func:`spectral_absc
 
 from __future__ import annotations
 
+import itertools
 from functools import partial
 from typing import Literal
 
@@ -98,6 +102,10 @@ _RADIUS_MARGIN = 100.0
 #: Limit on Aberth-Ehrlich iterations (the rounding-error stop usually ends it in 6-20).
 ABERTH_MAX_ITER = 80
 _BALANCE_ITERATIONS = 4
+#: Largest ``n`` sorted by a network of compare-exchanges (:func:`_sort`), beyond it XLA's sort.
+_SORT_NETWORK_MAX = 16
+#: Largest ``n`` whose Hessenberg null vectors are unrolled (beyond: XLA loops, see there).
+_NULL_VECTORS_UNROLL_MAX = 8
 
 
 # ---------------------------------------------------------------------------------------------
@@ -308,8 +316,23 @@ def _crecip(z):
 
 
 def _sort(ev):
-    order = jnp.lexsort((-ev.imag, -ev.real), axis=-1)
-    return jnp.take_along_axis(ev, order, axis=-1)
+    """``ev`` (..., n) in the order of :func:`roots`: real part descending, then imaginary part
+    descending. A sorting network of compare-exchanges (odd-even transposition, ``n`` rounds)
+    on the real and imaginary parts: elementwise selects, which ``vmap`` turns into passes
+    over the batch, where XLA's sort of a short last axis is some 10x slower."""
+    n = ev.shape[-1]
+    if n > _SORT_NETWORK_MAX:
+        order = jnp.lexsort((-ev.imag, -ev.real), axis=-1)
+        return jnp.take_along_axis(ev, order, axis=-1)
+    re = [ev[..., i].real for i in range(n)]
+    im = [ev[..., i].imag for i in range(n)]
+    for r in range(n):
+        for i in range(r % 2, n - 1, 2):
+            j = i + 1
+            swap = (re[j] > re[i]) | ((re[j] == re[i]) & (im[j] > im[i]))
+            re[i], re[j] = jnp.where(swap, re[j], re[i]), jnp.where(swap, re[i], re[j])
+            im[i], im[j] = jnp.where(swap, im[j], im[i]), jnp.where(swap, im[i], im[j])
+    return lax.complex(jnp.stack(re, axis=-1), jnp.stack(im, axis=-1))
 
 
 def _sort_order(ev):
@@ -346,15 +369,30 @@ def _balance(A, iterations: int = _BALANCE_ITERATIONS):
     n = A.shape[-1]
     A2 = jnp.where(jnp.eye(n, dtype=bool), 0.0, lax.stop_gradient(A) ** 2)
     logd = jnp.zeros(n, A.dtype)
+    # (log and ldexp: XLA's log2 and exp2 on the CPU are scalar library calls, 5-20x slower.)
     for _ in range(iterations):
-        w = jnp.exp2(2.0 * logd)
-        c2 = w * (A2.T @ (1.0 / w))  # squared column norms of the current B
-        r2 = (A2 @ w) / w  # squared row norms
+        w = _pow2(2.0 * logd)
+        # (broadcast products and sums: under vmap, XLA's batched tiny matrix-vector products
+        # are slow on the CPU)
+        c2 = w * jnp.sum(A2 / w[:, None], axis=0)  # squared column norms of the current B
+        r2 = jnp.sum(A2 * w[None, :], axis=1) / w  # squared row norms
         ok = (c2 > 0) & (r2 > 0)
-        k = jnp.round(0.25 * jnp.log2(jnp.where(ok, r2, 1.0) / jnp.where(ok, c2, 1.0)))
-        logd = logd + jnp.where(ok, k, 0.0)
-    D = jnp.exp2(logd)
+        k = jnp.round((0.25 / LN2) * jnp.log(jnp.where(ok, r2, 1.0) / jnp.where(ok, c2, 1.0)))
+        # (the barrier: XLA would otherwise fuse the iterations and recompute each one's
+        # result in every consumer, exponentially in the iteration count)
+        logd = lax.optimization_barrier(logd + jnp.where(ok, k, 0.0))
+    D = _pow2(logd)
     return A * (D[None, :] / D[:, None]), D
+
+
+def _pow2(k):
+    """``2 ** k`` for integer-valued float ``k``, exact, by building the float's bits (``k``
+    clipped to the normal range): a handful of integer operations, where ``exp2`` is a
+    library call and ``ldexp`` some 30 operations."""
+    fi = jnp.finfo(k.dtype)
+    ity = jnp.int64 if fi.bits == 64 else jnp.int32
+    e = jnp.clip(k, fi.minexp, fi.maxexp - 1).astype(ity) - (fi.minexp - 1)
+    return lax.bitcast_convert_type(lax.shift_left(e, jnp.asarray(fi.nmant, ity)), k.dtype)
 
 
 def _hessenberg(B, with_q: bool = True):
@@ -417,9 +455,17 @@ def _scale_poly(a):
     """Scale ``z = rho x`` so the monic polynomial's coefficients are at most 1 in size."""
     n = a.shape[-1] - 1
     k = jnp.arange(1, n + 1)
-    rho = jnp.max(jnp.abs(a[n - k]) ** (1.0 / k))
+    # exp/log and products: XLA's pow is a scalar library call on the CPU.
+    tiny = jnp.finfo(a.dtype).tiny
+    rho = jnp.max(
+        jnp.where(a[n - k] != 0, jnp.exp(jnp.log(jnp.maximum(jnp.abs(a[n - k]), tiny)) / k), 0.0)
+    )
     rho = jnp.where(rho > 0, rho, 1.0)
-    return a / rho ** (n - jnp.arange(n + 1)), rho
+    inv = 1.0 / rho
+    pw = [jnp.ones_like(rho)]
+    for _ in range(n):
+        pw.append(pw[-1] * inv)
+    return a * jnp.stack(pw[::-1]), rho
 
 
 def _newton_polygon_start(a):
@@ -540,18 +586,37 @@ def _cubic_largest_real(a2, a1, a0):
     one = delta > 0
     # One real root: Cardano, with the larger of the two cube roots.
     sq = jnp.sqrt(jnp.where(one, delta, 0.0))
-    u = jnp.cbrt(-0.5 * q - jnp.where(q >= 0, sq, -sq))
+    u = _cbrt(-0.5 * q - jnp.where(q >= 0, sq, -sq))
     u_ok = u != 0
     t1 = u - jnp.where(u_ok, p / (3.0 * jnp.where(u_ok, u, 1.0)), 0.0)
     # Three real roots: trigonometric form, the largest one.
     rr = jnp.sqrt(jnp.maximum(-p / 3.0, 0.0))
     r_ok = rr > 0
     cosphi = jnp.clip(jnp.where(r_ok, -q / (2.0 * jnp.where(r_ok, rr, 1.0) ** 3), 0.0), -1, 1)
-    t3 = 2.0 * rr * jnp.cos(jnp.arccos(cosphi) / 3.0)
+    t3 = 2.0 * rr * jnp.cos(_arccos(cosphi) / 3.0)
     x = jnp.where(one, t1, t3) - a2 / 3.0
     f = ((x + a2) * x + a1) * x + a0
     df = (3.0 * x + 2.0 * a2) * x + a1
     return x - jnp.where(df != 0, f / jnp.where(df != 0, df, 1.0), 0.0)
+
+
+def _cbrt(x):
+    """Real cube root, by ``exp(log|x| / 3)`` and one Newton step (to about an ulp); XLA's
+    ``cbrt`` (and ``pow``) on the CPU is a scalar library call, some 30x slower."""
+    ax = jnp.abs(x)
+    pos = ax > 0
+    t = jnp.exp(jnp.log(jnp.where(pos, ax, 1.0)) / 3.0)
+    t = (2.0 * t + jnp.where(pos, ax, 1.0) / (t * t)) / 3.0
+    return jnp.where(pos, jnp.where(x < 0, -t, t), 0.0)
+
+
+def _arccos(c):
+    """``arccos(c)`` for ``c`` in [-1, 1], as ``2 atan(sqrt((1 - c) / (1 + c)))`` (``atan`` is
+    vectorised by XLA on the CPU, ``acos``/``atan2`` are not)."""
+    ok = c > -1.0
+    return jnp.where(
+        ok, 2.0 * jnp.arctan(jnp.sqrt((1.0 - c) / jnp.where(ok, 1.0 + c, 1.0))), jnp.pi
+    )
 
 
 def _conjugate_pairs(z, scale):
@@ -599,15 +664,86 @@ def _polynomial_zeros(a, method: str, scale):
     """Roots of the monic real polynomial ``a`` (lowest power first), conjugate-symmetric."""
     n = a.shape[-1] - 1
     if method == "closed":  # scale-equivariant straight-line code: no scaling needed
+        # The barriers make XLA keep each stage's (small) result instead of fusing the stages
+        # and recomputing the producers in every consumer (3x slower on the CPU).
         eye = jnp.eye(n, dtype=bool)
-        z = _closed_form(a)
+        z = lax.optimization_barrier(_closed_form(lax.optimization_barrier(a)))
         for _ in range(2):
             w, _ = _aberth_step(a, z, eye)
-            z = z - w
+            z = lax.optimization_barrier(z - w)
         return _conjugate_pairs(z, scale)
     a_s, rho = _scale_poly(a)
     z = _aberth(a_s, _newton_polygon_start(a_s))
     return _conjugate_pairs(_cscale(z, rho), scale)
+
+
+# ---------------------------------------------------------------------------------------------
+# The "closed" backend (n <= 4): straight-line scalar code
+# ---------------------------------------------------------------------------------------------
+
+
+def _charpoly_minors(A):
+    """Monic characteristic polynomial of a small ``A`` (n <= 4; an array or nested lists of
+    its entries), lowest power first, from the sums of its principal minors (``c_k = (-1)^k
+    e_k``, ``e_k`` the sum of the k x k principal minors), each minor by Laplace expansion
+    with shared sub-minors (about 60 flops at n = 4). Returns a list of scalars.
+
+    Every term of the expansion is a product along a cycle of ``A`` and every intermediate is
+    a sum of such products over one set of cycle ends, so a diagonal similarity by powers of
+    two scales each rounded intermediate exactly: the result is bit for bit that of the
+    balanced matrix (barring overflow), and no balancing is needed. Straight-line code on the
+    entries: under ``vmap`` every operation is one elementwise pass over the batch."""
+    E = _entries(A)
+    n = len(E)
+    memo: dict = {}
+
+    def det(rows, cols):
+        key = (rows, cols)
+        if key not in memo:
+            if len(rows) == 1:
+                memo[key] = E[rows[0]][cols[0]]
+            elif len(rows) == 2:
+                memo[key] = (
+                    E[rows[0]][cols[0]] * E[rows[1]][cols[1]]
+                    - E[rows[0]][cols[1]] * E[rows[1]][cols[0]]
+                )
+            else:  # along the first row
+                acc = None
+                for k, c in enumerate(cols):
+                    term = E[rows[0]][c] * det(rows[1:], cols[:k] + cols[k + 1 :])
+                    acc = term if acc is None else (acc - term if k % 2 else acc + term)
+                memo[key] = acc
+        return memo[key]
+
+    coeffs = [jnp.ones_like(E[0][0])]  # highest power first
+    for k in range(1, n + 1):
+        e = None
+        for S in itertools.combinations(range(n), k):
+            m = det(S, S)
+            e = m if e is None else e + m
+        coeffs.append(e if k % 2 == 0 else -e)
+    return coeffs[::-1]
+
+
+def _entries(A):
+    """The entries of a square matrix as nested lists of scalars (kept if already lists)."""
+    if isinstance(A, (list, tuple)):
+        return A
+    n = A.shape[-1]
+    return [[A[i, j] for j in range(n)] for i in range(n)]
+
+
+def _closed_zeros(A):
+    """Eigenvalues of a small real ``A`` (2 <= n <= 4), conjugate-symmetric, unsorted: the
+    principal-minor polynomial, its closed-form roots, two Aberth steps, conjugate pairing."""
+    a = jnp.stack(_charpoly_minors(A))
+    return _polynomial_zeros(a, "closed", _sym_scale(A))
+
+
+def _sym_scale(A):
+    """``sqrt(sum_ij |a_ij a_ji|)``: unchanged by a diagonal similarity, at most the Frobenius
+    norm of any diagonally balanced form of ``A`` (the scale of its rounding errors)."""
+    return jnp.sqrt(jnp.sum(jnp.abs(A * A.T)))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -617,6 +753,8 @@ def _polynomial_zeros(a, method: str, scale):
 
 def _forward(A, method: str):
     """Sorted eigenvalues of ``A`` (through its balanced form)."""
+    if method == "closed":
+        return _sort(_closed_zeros(A))
     B, _ = _balance(A)
     if method == "lapack":
         lam = lax.linalg.eig(B, compute_left_eigenvectors=False, compute_right_eigenvectors=False)
@@ -636,6 +774,11 @@ def _roots_matrix(A, method: str, eps: float | None):
 @_roots_matrix.defjvp
 def _roots_matrix_jvp(method, eps, primals, tangents):
     (A,), (dA,) = primals, tangents
+    if method == "closed":
+        # Through the custom rule again, so that this rule is differentiable (2nd order).
+        lam = _roots_matrix(A, method, eps)
+        raw, cos, radius, scale = _closed_derivative_parts(A, dA, lam)
+        return lam, _regularise(lam, raw, cos, radius, jnp.trace(dA), scale, eps)
     B, D = _balance(A)
     dB = dA / D[:, None] * D[None, :]
     radius = None
@@ -647,16 +790,12 @@ def _roots_matrix_jvp(method, eps, primals, tangents):
     else:
         # Through the custom rule again, so that this rule is differentiable (2nd order).
         lam = _roots_matrix(A, method, eps)
-        H, Q = _hessenberg(B, with_q=method == "aberth")
-        a = _labudde(H)
-        radius = _inclusion_radius(a, lam)
-        if method == "closed":
-            raw, cos = _raw_from_adjugate(B, a, lam, dB)
-        else:
-            vr = Q @ _hessenberg_null_vectors(H, lam).T
-            Hf = jnp.flip(H.T, axis=(0, 1))  # upper Hessenberg; its null vectors, flipped,
-            vl = Q @ jnp.conj(jnp.flip(_hessenberg_null_vectors(Hf, lam), axis=1)).T  # are w
-            raw, cos = _raw_from_vectors(vl, vr, dB)
+        H, Q = _hessenberg(B, with_q=True)
+        radius = _inclusion_radius(_labudde(H), lam)
+        vr = Q @ _hessenberg_null_vectors(H, lam).T
+        Hf = jnp.flip(H.T, axis=(0, 1))  # upper Hessenberg; its null vectors, flipped,
+        vl = Q @ jnp.conj(jnp.flip(_hessenberg_null_vectors(Hf, lam), axis=1)).T  # are w
+        raw, cos = _raw_from_vectors(vl, vr, dB)
     dlam = _regularise(lam, raw, cos, radius, jnp.trace(dA), _fro(B), eps)
     return lam, dlam
 
@@ -689,25 +828,97 @@ def _safe_div(num, den):
     return num * _crecip(den)
 
 
-def _raw_from_adjugate(B, a, lam, dB):
-    """``trace(adj(lambda_i I - B) dB) / p'(lambda_i)`` (the implicit-function theorem on
-    ``p(lambda) = det(lambda I - B)``) and ``|w^H v| = |p'(lambda_i)| / ||adj||_F``; the
-    adjugate is ``sum_k lambda^(n-1-k) M_k`` with ``M_0 = I``, ``M_k = B M_(k-1) + c_k I``."""
-    n = B.shape[-1]
-    c = a[::-1]  # highest power first, c[0] = 1
-    eye = jnp.eye(n, dtype=B.dtype)
-    Ms = [eye]
-    for k in range(1, n):
-        Ms.append(B @ Ms[-1] + c[k] * eye)
-    Ms = jnp.stack(Ms)  # (n, n, n)
-    powers = lam[:, None] ** jnp.arange(n - 1, -1, -1)[None, :]
-    adj = jnp.einsum("ik,kab->iab", powers, Ms.astype(lam.dtype))
-    num = jnp.einsum("iab,ba->i", adj, dB.astype(lam.dtype))
-    diff = lam[:, None] - lam[None, :]
-    dp = jnp.prod(jnp.where(jnp.eye(n, dtype=bool), 1.0, diff), axis=1)
-    nadj = jnp.sqrt(jnp.sum(_abs2(adj), axis=(1, 2)))
-    cos = jnp.where(nadj > 0, _cabs(dp) / jnp.where(nadj > 0, nadj, 1.0), 0.0)
-    return _safe_div(num, dp), jnp.minimum(cos, 1.0)
+def _closed_derivative_parts(A, dA, lam):
+    """For the ``"closed"`` backend (n <= 4): the raw derivatives ``trace(adj(lambda_i I - B)
+    dB) / p'(lambda_i)`` (the implicit-function theorem on ``p(lambda) = det(lambda I - B)``),
+    ``|w^H v| = |p'(lambda_i)| / ||adj(lambda_i I - B)||_F``, the inclusion radii ``n
+    |p(lambda_i)| / |p'(lambda_i)|`` and ``||B||_F``, for the balanced ``B = D^-1 A D``.
+
+    The adjugate is ``sum_k lambda^(n-1-k) M_k`` with ``M_0 = I``, ``M_k = B M_(k-1) + c_k
+    I``; ``p'(lambda_i) = prod_(j != i) (lambda_i - lambda_j)``. The part linear in ``dA`` is
+    ``sum_k lambda_i^(n-1-k) trace(M_k dB)``: ``n`` real traces, so the reverse pass keeps
+    only the ``M_k`` and the powers of ``lambda_i``, never the complex adjugates. Straight-line
+    code on the entries (as :func:`_charpoly_minors`): under ``vmap`` each operation is one
+    elementwise pass over the batch, which XLA fuses without recomputation, where array code
+    (small matrix products, reductions over axes of length 4) is 5-10x slower on the CPU."""
+    n = A.shape[-1]
+    E = _entries(A)
+    logd = _balance_small(E)
+    S = {(i, j): _pow2(logd[j] - logd[i]) for i in range(n) for j in range(n) if i != j}
+    B = [[E[i][j] * S[i, j] if i != j else E[i][j] for j in range(n)] for i in range(n)]
+    dB = [[dA[i, j] * S[i, j] if i != j else dA[i, j] for j in range(n)] for i in range(n)]
+    a = _charpoly_minors(B)  # bit for bit that of A (see there)
+    c = a[::-1]  # highest power first
+    # M_0 = I is left implicit (no products with constant 0 and 1, which XLA keeps)
+    Ms = [None, [[B[i][j] + c[1] if i == j else B[i][j] for j in range(n)] for i in range(n)]]
+    for k in range(2, n):
+        P = lax.optimization_barrier(Ms[-1])  # (no duplication of M_(k-1) into M_k's entries)
+        M = [
+            [sum(B[i][m] * P[m][j] for m in range(n)) + (c[k] if i == j else 0.0) for j in range(n)]
+            for i in range(n)
+        ]
+        Ms.append(M)
+    Ms = [None] + list(lax.optimization_barrier(Ms[1:]))
+    # trace(M_k dB), linear in dA (M_0 = I: the trace)
+    t = [sum(dB[i][i] for i in range(n))]
+    t += [sum(Ms[k][i][j] * dB[j][i] for i in range(n) for j in range(n)) for k in range(1, n)]
+    raw, cos, radius = [], [], []
+    lr = [lam[i].real for i in range(n)]
+    li = [lam[i].imag for i in range(n)]
+    tiny = jnp.finfo(A.dtype).tiny
+    for i in range(n):
+        pr, pi = [jnp.ones_like(lr[i])], [jnp.zeros_like(li[i])]  # lambda_i^m
+        for _ in range(n - 1):
+            pr, pi = pr + [pr[-1] * lr[i] - pi[-1] * li[i]], pi + [pr[-1] * li[i] + pi[-1] * lr[i]]
+        dpr, dpi = None, None  # p'(lambda_i)
+        for j in range(n):
+            if j != i:
+                dr, di = lr[i] - lr[j], li[i] - li[j]
+                dpr, dpi = (dr, di) if dpr is None else (dpr * dr - dpi * di, dpr * di + dpi * dr)
+        nadj2 = 0.0  # ||adj(lambda_i)||_F^2, the entries summed on the fly
+        for r in range(n):
+            for q in range(n):
+                # sum_k lambda^(n-1-k) M_k[r, q], k = 0 (I) and k = n-1 (power 1) explicit
+                ar = Ms[n - 1][r][q] + sum(pr[n - 1 - k] * Ms[k][r][q] for k in range(1, n - 1))
+                ai = sum(pi[n - 1 - k] * Ms[k][r][q] for k in range(1, n - 1))
+                if r == q:
+                    ar, ai = ar + pr[n - 1], ai + pi[n - 1]
+                nadj2 = nadj2 + ar * ar + ai * ai
+        nadj = jnp.sqrt(nadj2)
+        adp = jnp.sqrt(dpr * dpr + dpi * dpi)
+        cos.append(jnp.minimum(jnp.where(nadj > 0, adp / jnp.where(nadj > 0, nadj, 1.0), 0.0), 1.0))
+        numr = t[n - 1] + sum(pr[n - 1 - k] * t[k] for k in range(n - 1))
+        numi = sum(pi[n - 1 - k] * t[k] for k in range(n - 1))
+        raw.append(_safe_div(lax.complex(numr, numi), lax.complex(dpr, dpi)))
+        hr, hi = jnp.ones_like(lr[i]), jnp.zeros_like(li[i])  # p(lambda_i), Horner
+        for k in range(n - 1, -1, -1):
+            hr, hi = hr * lr[i] - hi * li[i] + a[k], hr * li[i] + hi * lr[i]
+        # |lambda| <= n ||B||: no overflow for n <= 4
+        radius.append(n * jnp.sqrt(hr * hr + hi * hi) / jnp.maximum(adp, tiny))
+    scale = jnp.sqrt(sum(B[i][j] ** 2 for i in range(n) for j in range(n)))
+    return jnp.stack(raw), jnp.stack(cos), jnp.stack(radius), scale
+
+
+def _balance_small(E, iterations: int = _BALANCE_ITERATIONS):
+    """:func:`_balance` on the entries ``E`` (nested lists, n <= 4), straight-line code: the
+    exponents ``log2 D`` (a list, not differentiated)."""
+    n = len(E)
+    A2 = [[lax.stop_gradient(E[i][j]) ** 2 for j in range(n)] for i in range(n)]
+    logd = [jnp.zeros_like(A2[0][0]) for _ in range(n)]
+    for _ in range(iterations):
+        w = [_pow2(2.0 * x) for x in logd]
+        winv = [_pow2(-2.0 * x) for x in logd]
+        new = []
+        for i in range(n):
+            c2 = w[i] * sum(A2[j][i] * winv[j] for j in range(n) if j != i)
+            r2 = sum(A2[i][j] * w[j] for j in range(n) if j != i) * winv[i]
+            ok = (c2 > 0) & (r2 > 0)
+            ratio = jnp.where(ok, r2, 1.0) / jnp.where(ok, c2, 1.0)
+            k = jnp.round((0.25 / LN2) * jnp.log(ratio))
+            new.append(logd[i] + jnp.where(ok, k, 0.0))
+        # (the barrier: XLA would duplicate each iteration into every consumer, 4^iterations)
+        logd = list(lax.optimization_barrier(tuple(new)))
+    return logd
 
 
 def _hessenberg_null_vectors(H, lam):
@@ -716,7 +927,54 @@ def _hessenberg_null_vectors(H, lam):
     when ``H`` is unreduced, then back-substitution from ``x_n = 1`` (smooth in ``H`` and
     ``lam``, so differentiable again). If the last pivot is not small (a reduced ``H``), one
     step of inverse iteration ``U x = 1`` with vanishing pivots replaced by ``eps ||H||``.
-    Scaled to a largest entry of 1. XLA loops (``scan``)."""
+    Scaled to a largest entry of 1. For ``n <= 8`` unrolled on columns (lists of per-shift
+    vectors, static indices): every operation is elementwise over the shifts (and, under
+    ``vmap``, the batch), which XLA fuses without recomputation; its loops with dynamic slices
+    of these small complex arrays were 4x slower on the CPU at n = 8 (1.3x at n = 12, where
+    the unrolled form compiles 2.5x longer: larger ``n`` keeps the loops)."""
+    n = H.shape[-1]
+    if n > _NULL_VECTORS_UNROLL_MAX:
+        return _hessenberg_null_vectors_scan(H, lam)
+    cdt = _complex_dtype(H.dtype)
+    tiny = jnp.finfo(H.dtype).eps * (_fro(H) + jnp.finfo(H.dtype).tiny)
+    Hc = H.astype(cdt)
+    zero = jnp.zeros_like(lam)
+
+    def row(k):  # the columns of row k of H - lam I, one vector over the shifts each
+        return {j: (Hc[k, j] + zero - lam) if j == k else Hc[k, j] + zero for j in range(n)}
+
+    U = []  # U[k][j], j >= k: row k of U
+    cur = row(0)
+    for k in range(n - 1):
+        nxt = row(k + 1)
+        swap = _abs2(nxt[k]) > _abs2(cur[k])
+        top = {j: jnp.where(swap, nxt[j], cur[j]) for j in range(k, n)}
+        bot = {j: jnp.where(swap, cur[j], nxt[j]) for j in range(k, n)}
+        ell = bot[k] * _crecip(top[k])
+        cur = {j: bot[j] - ell * top[j] for j in range(k + 1, n)}
+        U.append(top)
+    U.append(cur)
+
+    # Usually the last pivot is the (near-)zero one: then x_n = 1 and U[:n-1] x = 0. If it is
+    # not (a reduced H), one step of inverse iteration U x = 1 instead.
+    d_last = cur[n - 1]
+    small_last = _abs2(d_last) <= (jnp.sqrt(jnp.finfo(H.dtype).eps) * _fro(H)) ** 2
+    rhs = jnp.where(small_last, 0.0, 1.0)
+    d_last = jnp.where(_abs2(d_last) < tiny**2, tiny, d_last)
+    x = [None] * n  # x[j] (shifts,): component j of each null vector
+    x[n - 1] = jnp.where(small_last, 1.0, _crecip(d_last)).astype(cdt)
+    for k in range(n - 2, -1, -1):
+        d = U[k][k]
+        d = jnp.where(_abs2(d) < tiny**2, tiny, d)
+        acc = sum(U[k][j] * x[j] for j in range(k + 1, n))
+        x[k] = (rhs - acc) * _crecip(d)
+    x = jnp.stack(x, axis=1)
+    return _cscale(x, 1.0 / jnp.sqrt(jnp.max(_abs2(x), axis=1, keepdims=True)))
+
+
+def _hessenberg_null_vectors_scan(H, lam):
+    """:func:`_hessenberg_null_vectors` with XLA loops (``scan``): for larger ``n``, where the
+    unrolled form compiles much longer (20 s for a 12x12 gradient) for little gain."""
     n = H.shape[-1]
     cdt = _complex_dtype(H.dtype)
     tiny = jnp.finfo(H.dtype).eps * (_fro(H) + jnp.finfo(H.dtype).tiny)

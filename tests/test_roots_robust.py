@@ -472,3 +472,89 @@ def test_polynomial_roots(method):
     lam = np.asarray(R.polynomial_roots(c, method=method))
     np.testing.assert_allclose(np.sort_complex(lam), np.sort_complex(np.roots(c)), rtol=1e-12)
     _check_order_and_conjugates(lam)
+
+
+# --------------------------------------------------------------------------------------------
+# The straight-line building blocks of the "closed" backend (principal-minor polynomial, its
+# derivative parts) and the vectorised replacements of library calls
+# --------------------------------------------------------------------------------------------
+
+
+@functools.cache
+def _minors_jit():
+    return jax.jit(jax.vmap(lambda A: jnp.stack(R._charpoly_minors(A))))
+
+
+def _minor_cases(rng):
+    out = [np.asarray(A, float) for A in DEGENERATE.values()]
+    out += [np.eye(4), np.zeros((4, 4)), np.outer(rng.standard_normal(4), rng.standard_normal(4))]
+    out += list(_gaussian(rng, 8, 4)) + list(_stiff(rng, 8, 4))
+    return np.array(out)
+
+
+def test_principal_minor_polynomial_against_numpy_and_invariant_under_balancing():
+    """det(sI - A) by sums of principal minors (n = 2, 3, 4) against ``numpy.poly`` (random,
+    stiff, degenerate, rank-one, zero matrices), and bit for bit unchanged by a diagonal
+    similarity by powers of two (why the "closed" backend needs no balancing)."""
+    rng = np.random.default_rng(7)
+    As = _minor_cases(rng)
+    for n in (2, 3, 4):
+        sub = As[:, :n, :n]
+        got = np.asarray(_minors_jit()(jnp.asarray(sub)))[:, ::-1]  # highest power first
+        for A, c in zip(sub, got, strict=True):
+            ref = np.poly(A)
+            scale = np.linalg.norm(A) + 1e-300
+            tol = [1e-13 * scale**k for k in range(n + 1)]
+            assert np.all(np.abs(c - ref) <= tol), (n, c, ref)
+    S = 2.0 ** rng.integers(-20, 21, size=(len(As), 4))
+    scaled = As * S[:, None, :] / S[:, :, None]
+    a0 = np.asarray(_minors_jit()(jnp.asarray(As)))
+    a1 = np.asarray(_minors_jit()(jnp.asarray(scaled)))
+    np.testing.assert_array_equal(a0, a1)
+
+
+@functools.cache
+def _parts_jit():
+    return jax.jit(R._closed_derivative_parts)
+
+
+def test_closed_derivative_parts_match_the_eigenvectors():
+    """The straight-line adjugate route (raw derivatives, |w^H v|, ||B||_F) against the same
+    quantities from LAPACK's eigenvectors of the balanced matrix (random 4x4 and 3x3)."""
+    rng = np.random.default_rng(11)
+    for n in (3, 4):
+        for _ in range(3):
+            A = rng.standard_normal((n, n))
+            dA = rng.standard_normal((n, n))
+            lam = jnp.asarray(_eig("closed", A))
+            raw, cos, radius, scale = _parts_jit()(jnp.asarray(A), jnp.asarray(dA), lam)
+            B, D = R._balance(jnp.asarray(A))
+            w, vl, vr = jax.lax.linalg.eig(B)
+            order = np.asarray(R._sort_order(w))
+            raw_ref, cos_ref = R._raw_from_vectors(
+                vl[:, order], vr[:, order], jnp.asarray(dA) / D[:, None] * D[None, :]
+            )
+            np.testing.assert_allclose(np.asarray(raw), np.asarray(raw_ref), rtol=1e-9)
+            np.testing.assert_allclose(np.asarray(cos), np.asarray(cos_ref), rtol=1e-9)
+            np.testing.assert_allclose(float(scale), float(R._fro(B)), rtol=1e-14)
+            assert np.all(np.asarray(radius) <= 1e-12 * float(scale))
+
+
+def test_vectorised_replacements_of_library_calls():
+    """``_pow2`` exact, ``_cbrt`` and ``_arccos`` to an ulp or two, the sorting network in the
+    order of ``lexsort`` (ties, conjugate pairs and signed zeros included)."""
+    k = np.arange(-1100.0, 1100.0)
+    np.testing.assert_array_equal(
+        np.asarray(R._pow2(jnp.asarray(k))), np.exp2(np.clip(k, -1022, 1023))
+    )
+    x = np.concatenate([rng_x := np.random.default_rng(3).standard_normal(2000), [0.0, -8.0, 27.0]])
+    x = x * 10.0 ** np.random.default_rng(4).uniform(-200, 200, x.size)
+    np.testing.assert_allclose(np.asarray(R._cbrt(jnp.asarray(x))), np.cbrt(x), rtol=4e-16, atol=0)
+    c = np.concatenate([np.linspace(-1.0, 1.0, 20001), np.clip(rng_x, -1, 1)])
+    np.testing.assert_allclose(np.asarray(R._arccos(jnp.asarray(c))), np.arccos(c), atol=2e-15)
+    rng = np.random.default_rng(5)
+    vals = rng.integers(-2, 3, size=(500, 6)) + 1j * rng.integers(-2, 3, size=(500, 6))
+    vals = vals.astype(complex)
+    got = np.asarray(R._sort(jnp.asarray(vals)))
+    order = np.lexsort((-vals.imag, -vals.real), axis=-1)
+    np.testing.assert_array_equal(got, np.take_along_axis(vals, order, axis=-1))
