@@ -39,7 +39,7 @@ def fuselage_loads(heli, density, vel, omega):
     force = force + jnp.stack([0.0, -q_half * f.side_area * speed * vel[1], 0.0])
     moment = jnp.stack(
         [
-            0.0 * vel[0],
+            jnp.zeros_like(vel[0]),
             q_half * f.pitch_moment_volume * vel[0] * vel[2],
             q_half * f.yaw_moment_volume * vel[0] * vel[1],
         ]
@@ -61,7 +61,8 @@ def tailplane_loads(heli, density, vel, omega, induced_velocity):
     w = v[2] - t.downwash_factor * induced_velocity
     u_abs = smooth_abs(u)
     lift = 0.5 * density * t.area * t.lift_slope * (u_abs * w + u * u_abs * t.setting)
-    return _at(pos, jnp.stack([0.0 * lift, 0.0 * lift, -lift]))
+    zero = jnp.zeros_like(lift)  # exact zeros: no tangents through the cross product
+    return _at(pos, jnp.stack([zero, zero, -lift]))
 
 
 def fin_loads(heli, density, vel, omega):
@@ -70,7 +71,8 @@ def fin_loads(heli, density, vel, omega):
     pos = jnp.stack([-(f.arm + heli.mass.cg_x), 0.0 * f.arm, -f.height])
     v = _point_velocity(vel, omega, pos)
     side = -0.5 * density * f.area * f.lift_slope * smooth_abs(v[0]) * v[1]
-    return _at(pos, jnp.stack([0.0 * side, side, 0.0 * side]))
+    zero = jnp.zeros_like(side)
+    return _at(pos, jnp.stack([zero, side, zero]))
 
 
 def tail_rotor_loads(heli, density, vel, omega, theta_t):

@@ -107,8 +107,9 @@ def derivatives(
     controls = trim_state.controls
 
     def loads(z):
-        # z = (u, w, q, B1, theta0, dv_i at the tailplane)
-        zero = 0.0 * z[0]
+        # z = (u, w, q, B1, theta0, dv_i at the tailplane); exact zeros elsewhere (constants,
+        # so the Jacobian carries no tangents for v, p, r, A1, theta_t)
+        zero = jnp.zeros_like(z[0])
         dx = jnp.stack([z[0], zero, z[1], zero, z[2], zero])
         dc = jnp.stack([z[4], zero, z[3], zero])
         f, m, _, v_i = wind_loads(heli, flight, trim_state.alpha, controls, dx, dc, z[5])
@@ -299,7 +300,7 @@ def lateral_derivatives(
 
     def loads(z):
         # z = (v, p, r, A1, theta_t)
-        zero = 0.0 * z[0]
+        zero = jnp.zeros_like(z[0])
         dx = jnp.stack([zero, z[0], zero, z[1], zero, z[2]])
         dc = jnp.stack([zero, z[3], zero, z[4]])
         f, m, _, _ = wind_loads(heli, flight, trim_state.alpha, controls, dx, dc)
@@ -419,7 +420,7 @@ def body_derivatives(heli: Helicopter, flight: Flight, trim_state: Trim | None =
 
     def lag_loads(z):
         # z = (w in flight-path axes, increment of the induced velocity at the tailplane)
-        zero = 0.0 * z[0]
+        zero = jnp.zeros_like(z[0])
         dx = jnp.stack([zero, zero, z[0], zero, zero, zero])
         _, m, _, v_i = wind_loads(heli, flight, trim_state.alpha, controls, dx, None, z[1])
         return jnp.stack([m[1], v_i])

@@ -48,10 +48,9 @@ import jax
 import jax.numpy as jnp
 
 from jaxheli import _flap_dynamics_closed_form as fcf
-from jaxheli import airframe
 from jaxheli.derivatives import BodyDerivatives, downwash_lag, inertia_tensor
 from jaxheli.flight import Flight
-from jaxheli.forces import Loads, pitch_rotation, shaft_rotation
+from jaxheli.forces import assemble_loads, pitch_rotation, shaft_rotation
 from jaxheli.helicopter import Helicopter, Rotor
 from jaxheli.rotor import RotorLoads, solve_inflow
 from jaxheli.solvers import inverse_small, matvec
@@ -181,29 +180,17 @@ def body_loads_with_flapping(
     """:func:`jaxheli.forces.body_loads` with the flap states given (body axes, same units):
     returns ``(Loads, flap_acceleration)``, the second in rad/s^2. ``omega_dot`` is the body's
     angular acceleration (rad/s^2, body axes; ``None``: zero)."""
-    r = heli.rotor
-    S = shaft_rotation(r.shaft_tilt)
-    hub = jnp.stack([r.hub_x - heli.mass.cg_x, 0.0 * r.hub_x, -r.hub_height])
-    v_hub = vel + jnp.cross(omega, hub)
+    S = shaft_rotation(heli.rotor.shaft_tilt)
     od = None if omega_dot is None else matvec(S, omega_dot)
-    fr = rotor_loads_with_flapping(
-        r, density, matvec(S, v_hub), matvec(S, omega), controls[:3], flap, flap_rate, od,
-        time_scale,
-    )  # fmt: skip
-    rl = fr.loads
-    f_rotor = matvec(S.T, rl.force)
-    m_rotor = matvec(S.T, rl.hub_moment) + jnp.cross(hub, f_rotor)
-    v_i = rl.lambda_i * r.omega * r.radius
-    parts = [
-        (f_rotor, m_rotor),
-        airframe.fuselage_loads(heli, density, vel, omega),
-        airframe.tailplane_loads(heli, density, vel, omega, v_i + dvi_tail),
-        airframe.fin_loads(heli, density, vel, omega),
-        airframe.tail_rotor_loads(heli, density, vel, omega, controls[3]),
-    ]
-    force = sum(p[0] for p in parts)
-    moment = sum(p[1] for p in parts)
-    return Loads(force, moment, rl), fr.flap_acceleration
+
+    def with_flap_states(v_hub, omega_shaft):
+        fr = rotor_loads_with_flapping(
+            heli.rotor, density, v_hub, omega_shaft, controls[:3], flap, flap_rate, od,
+            time_scale,
+        )  # fmt: skip
+        return fr.loads, fr.flap_acceleration
+
+    return assemble_loads(heli, density, vel, omega, controls, with_flap_states, dvi_tail)
 
 
 class FlappingModel(NamedTuple):

@@ -13,7 +13,6 @@ import jax.numpy as jnp
 
 from jaxheli import airframe
 from jaxheli.rotor import rotor_loads
-from jaxheli.solvers import matvec
 
 
 class Loads(NamedTuple):
@@ -40,6 +39,13 @@ def pitch_rotation(alpha):
     return jnp.array([[c, z, -s], [z, z + 1.0, z], [s, z, c]])
 
 
+def _rotate_y(c, s, v):
+    """``[[c, 0, s], [0, 1, 0], [-s, 0, c]] @ v`` written out: the same numbers as the matrix
+    product, but the y component passes through untouched, so an exact zero (a constant, no
+    tangent, unbatched under ``vmap``) stays one (the trim's side velocity and rates)."""
+    return jnp.stack([c * v[0] + s * v[2], v[1], c * v[2] - s * v[0]])
+
+
 def body_loads(heli, density, vel, omega, controls, dvi_tail=0.0) -> Loads:
     """Loads of all parts at body velocity ``vel`` (m/s) and rate ``omega`` (rad/s).
 
@@ -47,13 +53,26 @@ def body_loads(heli, density, vel, omega, controls, dvi_tail=0.0) -> Loads:
     velocity plus ``dvi_tail`` (m/s): the derivative engine differentiates with respect to it
     to form the downwash-lag derivative ``Mwdot``.
     """
+
+    def quasi_static(v_hub, omega_shaft):
+        return rotor_loads(heli.rotor, density, v_hub, omega_shaft, controls[:3]), None
+
+    return assemble_loads(heli, density, vel, omega, controls, quasi_static, dvi_tail)[0]
+
+
+def assemble_loads(heli, density, vel, omega, controls, rotor_fn, dvi_tail=0.0):
+    """:func:`body_loads` with the main rotor given by ``rotor_fn(v_hub, omega_shaft) ->
+    (RotorLoads, extra)`` (hub velocity, m/s, and body rate, rad/s, both in shaft axes):
+    the rotor moved to the CG and summed with the airframe parts. Returns ``(Loads, extra)``;
+    the flap-state model (:mod:`jaxheli.flap_dynamics`) passes its own rotor here."""
     r = heli.rotor
-    S = shaft_rotation(r.shaft_tilt)
+    # Shaft axes: shaft_rotation(shaft_tilt) @ v, written out (see _rotate_y).
+    c, s = jnp.cos(r.shaft_tilt), jnp.sin(r.shaft_tilt)
     hub = jnp.stack([r.hub_x - heli.mass.cg_x, 0.0 * r.hub_x, -r.hub_height])
     v_hub = vel + jnp.cross(omega, hub)
-    rl = rotor_loads(r, density, matvec(S, v_hub), matvec(S, omega), controls[:3])
-    f_rotor = matvec(S.T, rl.force)
-    m_rotor = matvec(S.T, rl.hub_moment) + jnp.cross(hub, f_rotor)
+    rl, extra = rotor_fn(_rotate_y(c, s, v_hub), _rotate_y(c, s, omega))
+    f_rotor = _rotate_y(c, -s, rl.force)
+    m_rotor = _rotate_y(c, -s, rl.hub_moment) + jnp.cross(hub, f_rotor)
     v_i = rl.lambda_i * r.omega * r.radius
     parts = [
         (f_rotor, m_rotor),
@@ -64,7 +83,7 @@ def body_loads(heli, density, vel, omega, controls, dvi_tail=0.0) -> Loads:
     ]
     force = sum(p[0] for p in parts)
     moment = sum(p[1] for p in parts)
-    return Loads(force, moment, rl)
+    return Loads(force, moment, rl), extra
 
 
 def wind_loads(heli, flight, alpha, controls, dx=None, dcontrols=None, dvi_tail=0.0):
@@ -75,15 +94,18 @@ def wind_loads(heli, flight, alpha, controls, dx=None, dcontrols=None, dvi_tail=
     increments; ``dvi_tail`` an increment of the induced velocity at the tailplane (m/s).
     Returns ``(force_wind, moment_wind, rotor_loads, induced_velocity)``.
     """
+    # pitch_rotation(alpha) @ v is _rotate_y(c, -s, v), its transpose _rotate_y(c, s, v).
+    ca, sa = jnp.cos(alpha), jnp.sin(alpha)
     if dx is None:
-        dx = jnp.zeros(6)
-    if dcontrols is None:
-        dcontrols = jnp.zeros(4)
-    R = pitch_rotation(alpha)
-    vel_w = jnp.stack([flight.speed + dx[0], dx[1], dx[2]])
-    vel = matvec(R, vel_w)
-    omega = matvec(R, dx[3:6])
-    c = controls + dcontrols
+        # The undisturbed motion: exact zeros for the side velocity and the rates (constants,
+        # so neither the trim's Jacobian nor vmap carries them through the rotor).
+        zero = jnp.zeros_like(ca)
+        vel = jnp.stack([ca * flight.speed, zero, sa * flight.speed])
+        omega = jnp.stack([zero, zero, zero])
+    else:
+        vel = _rotate_y(ca, -sa, jnp.stack([flight.speed + dx[0], dx[1], dx[2]]))
+        omega = _rotate_y(ca, -sa, dx[3:6])
+    c = controls if dcontrols is None else controls + dcontrols
     loads = body_loads(heli, flight.density, vel, omega, c, dvi_tail)
     v_i = loads.rotor.lambda_i * heli.rotor.omega * heli.rotor.radius
-    return matvec(R.T, loads.force), matvec(R.T, loads.moment), loads.rotor, v_i
+    return _rotate_y(ca, sa, loads.force), _rotate_y(ca, sa, loads.moment), loads.rotor, v_i

@@ -37,7 +37,7 @@ import jax.numpy as jnp
 
 from jaxheli import _rotor_closed_form as cf
 from jaxheli.helicopter import Rotor
-from jaxheli.solvers import inverse_small, matvec, newton
+from jaxheli.solvers import inverse3, matvec3, newton
 
 INFLOW_ITERATIONS = 8
 
@@ -62,6 +62,14 @@ class RotorLoads(NamedTuple):
     C_T: jax.Array
 
 
+def _like(v, x):
+    """``v`` (a generated coefficient, possibly a Python number) with the shape and dtype of
+    ``x``; the same number as ``v + 0 * x``, but a constant stays a constant (no tangent,
+    unbatched under ``vmap``)."""
+    v = jnp.asarray(v, dtype=jnp.result_type(v, x))
+    return jnp.broadcast_to(v, jnp.broadcast_shapes(jnp.shape(v), jnp.shape(x)))
+
+
 def flapping(mu, rates, controls, twist, gamma, nu2):
     """Quasi-static flapping ``(a0, a1, b1)`` (rad, shaft-relative) as ``f0 + lam * f_lam``.
 
@@ -74,28 +82,30 @@ def flapping(mu, rates, controls, twist, gamma, nu2):
     p, q = rates
     th0, A1, B1 = controls
     out = cf.flap_harmonics(mux, muy, p, q, th0, twist, A1, B1)
-    H = jnp.stack([jnp.asarray(v) + 0.0 * mux for v in out[:9]]).reshape(3, 3)
-    h0 = jnp.stack([jnp.asarray(v) + 0.0 * mux for v in out[9:12]])
-    h_lam = jnp.stack([jnp.asarray(v) + 0.0 * mux for v in out[12:15]])
-    lhs = jnp.diag(jnp.stack([nu2, -(nu2 - 1.0), -(nu2 - 1.0)])) - gamma * H
-    inv = inverse_small(lhs)
-    gyro = jnp.stack([0.0 * p, 2.0 * p, -2.0 * q])
-    f0 = matvec(inv, gamma * h0 + gyro)
-    f_lam = matvec(inv, gamma * h_lam)
+    # Entry by entry (solvers.inverse3): H's constant entries (zeros) stay constants.
+    H = [_like(v, mux) for v in out[:9]]
+    diag = (nu2, -(nu2 - 1.0), -(nu2 - 1.0))
+    lhs = [
+        [(diag[i] if i == j else 0.0) - gamma * H[3 * i + j] for j in range(3)] for i in range(3)
+    ]
+    inv = inverse3(lhs)
+    gyro = (0.0 * p, 2.0 * p, -2.0 * q)
+    f0 = matvec3(inv, [gamma * _like(out[9 + i], mux) + gyro[i] for i in range(3)])
+    f_lam = matvec3(inv, [gamma * _like(out[12 + i], mux) for i in range(3)])
     return f0, f_lam
-
-
-_SPEED_FLOOR2 = 1e-12
 
 
 def _momentum_residual(lam_i, params):
     """Glauert: 2 lambda_i sqrt(mu^2 + lambda^2) - C_T(lambda), C_T affine in lambda."""
     c0, c1, mu2, mu_z = params
     lam = lam_i - mu_z
-    # The floor keeps sqrt differentiable at a zero-thrust hover (mu = lambda = 0, e.g. an
-    # unloaded tail rotor), where its derivative would be inf * 0 = NaN; it shifts the
-    # resultant velocity by 1e-6 of the tip speed at most.
-    return 2.0 * lam_i * jnp.sqrt(mu2 + lam**2 + _SPEED_FLOOR2) - (c0 + c1 * lam)
+    # At a zero-thrust hover (mu = lambda = 0, e.g. an unloaded tail rotor) the derivative of
+    # sqrt is inf * 0 = NaN; the double where gives there the exact limit, 0, of
+    # d(lambda_i |lambda|), and changes nothing elsewhere.
+    s = mu2 + lam**2
+    positive = s > 0.0
+    speed = jnp.where(positive, jnp.sqrt(jnp.where(positive, s, 1.0)), 0.0)
+    return 2.0 * lam_i * speed - (c0 + c1 * lam)
 
 
 def solve_inflow(c0, c1, mu2, mu_z):
@@ -134,7 +144,7 @@ def rotor_loads(rotor: Rotor, density, v_hub, omega_shaft, controls) -> RotorLoa
 
     # C_T = (a s / 2) mean(int f_L) is affine in the inflow lambda and the flapping.
     T0, T_lam, *T_flap = cf.thrust_terms(mux, muy, p_hat, q_hat, th0, tw, A1, B1)
-    T_flap = jnp.stack([jnp.asarray(v) + 0.0 * mux for v in T_flap])
+    T_flap = jnp.stack([_like(v, mux) for v in T_flap])
     c0 = 0.5 * a_s * (T0 + jnp.sum(T_flap * f0))
     c1 = 0.5 * a_s * (T_lam + jnp.sum(T_flap * f_lam))
     lam_i = solve_inflow(c0, c1, mux**2 + muy**2, muz)

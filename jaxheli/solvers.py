@@ -27,19 +27,35 @@ def inverse_small(J: jax.Array) -> jax.Array:
         det = a * d - b * c
         return jnp.array([[d, -b], [-c, a]]) / det
     if n == 3:
-        c00 = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
-        c01 = J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]
-        c02 = J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]
-        c10 = J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]
-        c11 = J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]
-        c12 = J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]
-        c20 = J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]
-        c21 = J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]
-        c22 = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
-        det = J[0, 0] * c00 + J[0, 1] * c01 + J[0, 2] * c02
-        adj = jnp.array([[c00, c10, c20], [c01, c11, c21], [c02, c12, c22]])
-        return adj / det
+        return jnp.array(inverse3(J))
     return jnp.linalg.inv(J)
+
+
+def inverse3(J) -> list[list]:
+    """Inverse of a 3x3 matrix by cofactors, entry by entry: ``J[i][j]`` may be an array or a
+    nested sequence of scalars (arrays), and so is the result (``list`` of rows).
+
+    Kept as separate entries, a constant entry (an exact zero) stays a constant: no tangent
+    under differentiation, unbatched under ``vmap``, nothing stacked and sliced again.
+    """
+    c00 = J[1][1] * J[2][2] - J[1][2] * J[2][1]
+    c01 = J[1][2] * J[2][0] - J[1][0] * J[2][2]
+    c02 = J[1][0] * J[2][1] - J[1][1] * J[2][0]
+    c10 = J[0][2] * J[2][1] - J[0][1] * J[2][2]
+    c11 = J[0][0] * J[2][2] - J[0][2] * J[2][0]
+    c12 = J[0][1] * J[2][0] - J[0][0] * J[2][1]
+    c20 = J[0][1] * J[1][2] - J[0][2] * J[1][1]
+    c21 = J[0][2] * J[1][0] - J[0][0] * J[1][2]
+    c22 = J[0][0] * J[1][1] - J[0][1] * J[1][0]
+    det = J[0][0] * c00 + J[0][1] * c01 + J[0][2] * c02
+    adj = ((c00, c10, c20), (c01, c11, c21), (c02, c12, c22))
+    return [[a / det for a in row] for row in adj]
+
+
+def matvec3(M, v) -> jax.Array:
+    """``M @ v`` for a 3x3 ``M`` and a 3-vector ``v`` given entry by entry (nested sequences,
+    as :func:`inverse3` returns); the sum in the order of :func:`matvec`."""
+    return jnp.stack([(M[i][0] * v[0] + M[i][1] * v[1]) + M[i][2] * v[2] for i in range(3)])
 
 
 def matvec(M: jax.Array, v: jax.Array) -> jax.Array:
@@ -54,12 +70,52 @@ def matvec(M: jax.Array, v: jax.Array) -> jax.Array:
 def solve_small(J: jax.Array, b: jax.Array) -> jax.Array:
     """Solve ``J x = b`` for small square ``J``: cofactors up to 3x3 (see
     :func:`inverse_small`), LU beyond."""
-    if J.shape[-1] <= 3:
+    if J.shape[-1] == 3:
+        return matvec3(inverse3(J), b)
+    if J.shape[-1] < 3:
         return matvec(inverse_small(J), b)
     return jnp.linalg.solve(J, b)
 
 
+def value_and_jacobian(residual: Callable, x: jax.Array, params) -> tuple[jax.Array, jax.Array]:
+    """``(residual(x, params), d residual / dx)`` from one forward-mode pass.
+
+    The same numbers as ``residual(x, params)`` and ``jax.jacfwd(residual)(x, params)``, but
+    the residual (with any solve inside it) is evaluated once, not once more for the value.
+    """
+
+    def value_twice(x):
+        r = residual(x, params)
+        return r, r
+
+    J, r = jax.jacfwd(value_twice, has_aux=True)(x)
+    return r, J
+
+
 @partial(jax.custom_jvp, nondiff_argnums=(0, 3))
+def newton_solve(residual: Callable, x0: jax.Array, params, iterations: int) -> jax.Array:
+    """The solution ``x`` of ``residual(x, params) = 0`` by ``iterations`` Newton steps from
+    ``x0``, differentiated by the implicit-function theorem; see :func:`newton`."""
+    x0 = jax.lax.stop_gradient(x0)
+
+    def step(_, x):
+        r, J = value_and_jacobian(residual, x, params)
+        return x - solve_small(J, r)
+
+    return jax.lax.fori_loop(0, iterations, step, x0)
+
+
+@newton_solve.defjvp
+def _newton_solve_jvp(residual, iterations, primals, tangents):
+    x0, params = primals
+    _, dparams = tangents
+    x = newton_solve(residual, x0, params, iterations)
+    _, dr = jax.jvp(lambda p: residual(x, p), (params,), (dparams,))
+    J = jax.jacfwd(residual)(x, params)
+    dx = -solve_small(J, dr)
+    return x, dx
+
+
 def newton(
     residual: Callable, x0: jax.Array, params, iterations: int
 ) -> tuple[jax.Array, jax.Array]:
@@ -67,24 +123,9 @@ def newton(
 
     ``residual`` maps a 1-D array and a pytree to a 1-D array of the same length. ``x0`` is
     a starting guess whose own derivative is ignored (the solution does not depend on it).
+    ``x`` is differentiable (implicit function, to any order); the residual norm is not
+    (its derivative is zero).
     """
-    x0 = jax.lax.stop_gradient(x0)
-
-    def step(_, x):
-        r = residual(x, params)
-        J = jax.jacfwd(residual)(x, params)
-        return x - solve_small(J, r)
-
-    x = jax.lax.fori_loop(0, iterations, step, x0)
-    return x, jnp.max(jnp.abs(residual(x, params)))
-
-
-@newton.defjvp
-def _newton_jvp(residual, iterations, primals, tangents):
-    x0, params = primals
-    _, dparams = tangents
-    x, err = newton(residual, x0, params, iterations)
-    _, dr = jax.jvp(lambda p: residual(x, p), (params,), (dparams,))
-    J = jax.jacfwd(residual)(x, params)
-    dx = -solve_small(J, dr)
-    return (x, err), (dx, jnp.zeros_like(err))
+    x = newton_solve(residual, x0, params, iterations)
+    x_, params_ = jax.lax.stop_gradient((x, params))
+    return x, jnp.max(jnp.abs(residual(x_, params_)))

@@ -23,11 +23,19 @@ import jax.numpy as jnp
 from jaxheli.flight import Flight
 from jaxheli.forces import wind_loads
 from jaxheli.helicopter import G, Helicopter
-from jaxheli.solvers import newton
+from jaxheli.solvers import newton_solve
 
 TRIM_ITERATIONS = 8
 #: Trim counts as converged when every scaled residual (forces / W, moment / (W R)) is below.
 TRIM_TOLERANCE = 1e-9
+#: The same in float32, where 1e-9 is below the rounding (eps ~ 1.2e-7); converged float32
+#: trims of the presets reach 1e-9 to 5e-7 (docs/PRECISION.md).
+TRIM_TOLERANCE_F32 = 1e-5
+
+
+def trim_tolerance(dtype) -> float:
+    """The convergence tolerance for a residual of ``dtype`` (float64 or float32)."""
+    return TRIM_TOLERANCE if jnp.finfo(dtype).bits >= 64 else TRIM_TOLERANCE_F32
 
 
 class Trim(NamedTuple):
@@ -66,7 +74,7 @@ class Trim(NamedTuple):
 
 
 def _controls(x):
-    zero = 0.0 * x[0]
+    zero = jnp.zeros_like(x[0])  # a constant: no tangent in the trim's Jacobian
     if x.shape[0] == 3:
         return jnp.stack([x[0], zero, x[1], zero])
     return jnp.stack([x[0], x[3], x[1], x[4]])
@@ -76,6 +84,11 @@ def _residual(x, params):
     """Scaled equilibrium residual: forces / W, moments / (W R), flight-path axes."""
     heli, flight = params
     force, moment, _, _ = wind_loads(heli, flight, x[2], _controls(x))
+    return _balance(x, heli, flight, force, moment)
+
+
+def _balance(x, heli, flight, force, moment):
+    """:func:`_residual` from the loads ``wind_loads`` gives at ``x``."""
     W = heli.mass.mass * G
     tau = flight.climb_angle
     scale_m = W * heli.rotor.radius
@@ -175,9 +188,12 @@ def trim(heli: Helicopter, flight: Flight, *, lateral: bool = True) -> Trim:
     x0 = initial_guess(heli, flight)
     if not lateral:
         x0 = x0[:3]
-    x, err = newton(_residual, x0, (heli, flight), TRIM_ITERATIONS)
-    _, _, rl, _ = wind_loads(heli, flight, x[2], _controls(x))
-    zero = 0.0 * x[0]
+    x = newton_solve(_residual, x0, (heli, flight), TRIM_ITERATIONS)
+    force, moment, rl, _ = wind_loads(heli, flight, x[2], _controls(x))
+    # The residual norm from the same loads (one evaluation, not two); like newton's, its
+    # derivative is zero.
+    err = jax.lax.stop_gradient(jnp.max(jnp.abs(_balance(x, heli, flight, force, moment))))
+    zero = jnp.zeros_like(x[0])
     A1, theta_t, bank = (x[3], x[4], x[5]) if lateral else (zero, zero, zero)
     pitch, roll = euler_angles(x[2], bank, flight.climb_angle)
     return Trim(
@@ -196,6 +212,6 @@ def trim(heli: Helicopter, flight: Flight, *, lateral: bool = True) -> Trim:
         thrust=rl.thrust,
         torque=rl.torque,
         theta0_75=x[0] + 0.75 * heli.rotor.twist,
-        converged=jnp.isfinite(err) & (err < TRIM_TOLERANCE),
+        converged=jnp.isfinite(err) & (err < trim_tolerance(err.dtype)),
         residual=err,
     )

@@ -35,6 +35,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxheli.trim import TRIM_TOLERANCE_F32, trim_tolerance  # noqa: F401 (re-exported)
+
 #: Reason bits, in the order they are reported.
 TRIM_FAILED = 1
 NONFINITE = 2
@@ -65,23 +67,9 @@ MU_REVERSED = 1.0
 BANDWIDTH_FRACTION = 1.0
 
 
-#: Trim tolerance (max scaled residual) in float32, where the float64 tolerance
-#: :data:`jaxheli.trim.TRIM_TOLERANCE` (1e-9) is below the rounding (eps32 ~ 1.2e-7): the
-#: float32 residuals of converged trims of the presets are 1e-9 to 5e-7 (docs/PRECISION.md).
-TRIM_TOLERANCE_F32 = 1e-5
-
-
-def trim_tolerance(dtype) -> float:
-    """Trim tolerance for a residual of ``dtype``: :data:`jaxheli.trim.TRIM_TOLERANCE` in
-    float64, :data:`TRIM_TOLERANCE_F32` in float32 (and narrower)."""
-    from jaxheli.trim import TRIM_TOLERANCE
-
-    return TRIM_TOLERANCE if jnp.finfo(dtype).bits >= 64 else TRIM_TOLERANCE_F32
-
-
 def trim_converged(t) -> jax.Array:
     """Whether a :class:`~jaxheli.Trim` converged, with the tolerance of its precision
-    (identical to ``t.converged`` in float64; traceable)."""
+    (identical to ``t.converged``; traceable)."""
     res = jnp.asarray(t.residual)
     return jnp.isfinite(res) & (res < trim_tolerance(res.dtype))
 
