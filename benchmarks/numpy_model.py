@@ -88,7 +88,6 @@ class Params:
     # constants of the model
     g: float
     v_eps: float
-    speed_floor2: float
     inflow_iterations: int
 
     @property
@@ -131,7 +130,7 @@ def params(heli) -> Params:
         tr_Om=f(heli.tail_rotor.omega), tr_arm=f(heli.tail_rotor.arm),
         tr_height=f(heli.tail_rotor.height), tr_cant=f(heli.tail_rotor.cant),
         tr_a=f(heli.tail_rotor.lift_slope),
-        g=f(helicopter.G), v_eps=f(airframe.V_EPS), speed_floor2=f(rotor._SPEED_FLOOR2),
+        g=f(helicopter.G), v_eps=f(airframe.V_EPS),
         inflow_iterations=int(rotor.INFLOW_ITERATIONS),
     )  # fmt: skip
 
@@ -157,7 +156,7 @@ def solve_inflow(P: Params, c0, c1, mu2, mu_z):
     x = np.sqrt(np.abs(c0) / 2.0 + 1e-8) + np.abs(mu_z)
     for _ in range(P.inflow_iterations):
         lam = x - mu_z
-        s = np.sqrt(mu2 + lam**2 + P.speed_floor2)
+        s = np.sqrt(mu2 + lam**2)
         r = 2.0 * x * s - (c0 + c1 * lam)
         x = x - r / (2.0 * s + 2.0 * x * lam / s - c1)
     return x

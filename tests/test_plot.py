@@ -245,13 +245,6 @@ def test_bad_input_gives_one_error_line_and_exit_2(capsys, tmp_path, line, match
 
 
 def test_commands_are_wired_into_jaxheli_cli(capsys, tmp_path):
-    try:
-        cli.build_parser().parse_args(["locus", "--help"])
-    except SystemExit:
-        pass
-    except cli.InputError:
-        pytest.skip("jaxheli.cli does not have the locus command yet")
-    capsys.readouterr()
     rc = cli.main(["locus", "nope", "-o", str(tmp_path / "x.png")])
     err = capsys.readouterr().err
     assert rc == 2 and err.startswith("jaxheli: error: unknown preset")
