@@ -20,9 +20,9 @@ forward time (target <= 4). NumPy is timed again after the backends of each (n, 
 faster of its two timings is used, so that a change of machine load during the run does not
 favour the backends. The machine is shared: ``os.getloadavg()`` is recorded at the start and
 at the end of the run (and per row), with the machine, JAX version and CPU count.
-``python -m benchmarks.roots [--quick] [--out PATH]``; ``--quick`` runs n = 4 at batches of
-1000 and 1e4 (about half a minute, mostly compilation). Results go to
-``benchmarks/results/roots.json``.
+``python -m benchmarks.roots [--quick] [--sizes N ...] [--batches B ...] [--out PATH]``;
+``--quick`` runs n = 4 at batches of 1000 and 1e4 (about half a minute, mostly compilation);
+``--sizes``/``--batches`` run only those. Results go to ``benchmarks/results/roots.json``.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from datetime import UTC, datetime
@@ -56,36 +55,10 @@ MAX_REPEATS = 20
 
 
 def machine_info() -> dict:
-    import jax
-    import jaxlib
+    """:func:`benchmarks.pipeline.machine_info` with the load average at the call."""
+    from benchmarks.pipeline import machine_info as base
 
-    model = platform.processor() or ""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        usable = os.cpu_count()
-    return {
-        "cpu_model": model,
-        "machine": platform.machine(),
-        "platform": platform.platform(),
-        "cpu_count": os.cpu_count(),
-        "usable_cpus": usable,
-        "python": platform.python_version(),
-        "jax": jax.__version__,
-        "jaxlib": jaxlib.__version__,
-        "backend": jax.default_backend(),
-        "devices": [str(d) for d in jax.devices()],
-        "x64": bool(jax.config.jax_enable_x64),
-        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-    }
+    return {**base(), "load_average": _load()}
 
 
 def _load() -> list[float] | None:
@@ -289,15 +262,20 @@ def _target_summary(rows: list[dict]) -> list[str]:
     return out
 
 
-def main(quick: bool = False, out: Path | str | None = DEFAULT_OUT) -> dict:
-    """Run (``quick``: n = 4 only, batches 1e3 and 1e4), print a table, write JSON to ``out``.
+def main(
+    quick: bool = False,
+    out: Path | str | None = DEFAULT_OUT,
+    sizes: tuple[int, ...] | None = None,
+    batches: tuple[int, ...] | None = None,
+) -> dict:
+    """Run (``quick``: n = 4 only, batches 1e3 and 1e4; ``sizes``, ``batches``: those only,
+    the defaults otherwise), print a table, write JSON to ``out``.
 
     Called by ``benchmarks/__main__.py`` as ``main(quick=...)``."""
     print(HEADER, flush=True)
-    if quick:
-        res = run(QUICK_SIZES, QUICK_BATCHES)
-    else:
-        res = run()
+    sizes = sizes or (QUICK_SIZES if quick else SIZES)
+    batches = batches or (QUICK_BATCHES if quick else BATCHES)
+    res = run(tuple(sizes), tuple(batches))
     res["quick"] = bool(quick)
     print()
     print(format_results(res))
@@ -318,8 +296,15 @@ def cli(argv=None) -> int:
     )
     p.add_argument("--quick", action="store_true", help="n = 4 only (batches 1e3, 1e4)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (%(default)s)")
+    p.add_argument("--sizes", type=int, nargs="+", help="matrix sizes n to run (default 4 8 12)")
+    p.add_argument(
+        "--batches",
+        type=int,
+        nargs="+",
+        help="batches to run (default 1000 100000; the large ones cut as REDUCED says)",
+    )
     args = p.parse_args(argv)
-    main(quick=args.quick, out=args.out)
+    main(quick=args.quick, out=args.out, sizes=args.sizes, batches=args.batches)
     return 0
 
 

@@ -36,9 +36,11 @@ also to second order). For a simple eigenvalue ``lambda_i`` with right and left 
 
 the first-order perturbation (equivalently the implicit-function theorem on ``det(lambda I - A)
 = 0``). ``"lapack"`` takes ``v``, ``w`` from ``geev``; ``"aberth"`` computes them in pure XLA by
-a pivoted LU of the Hessenberg matrix ``H - lambda_i I`` and back-substitution (the null
-vectors of its ``U``); ``"closed"`` uses the rank-one adjugate ``adj(lambda_i I - B) =
-p'(lambda_i) v_i w_i^H / (w_i^H v_i)``, built as a polynomial in ``B``.
+one pivoted LU of the Hessenberg matrix ``H - lambda_i I`` (``H = Q^T B Q``, the reduction
+shared with the roots): ``x_i`` by back-substitution, the row ``u_i`` from the LU's
+eliminations (``v_i = Q x_i``, ``w_i^H`` proportional to ``u_i Q^T``), and ``w_i^H dB v_i =
+u_i (Q^T dB Q) x_i`` in real products; ``"closed"`` uses the rank-one adjugate
+``adj(lambda_i I - B) = p'(lambda_i) v_i w_i^H / (w_i^H v_i)``, built as a polynomial in ``B``.
 
 **Regularisation** where eigenvalues coincide or the matrix is defective (a Jordan block, a
 complex pair at the moment it splits into two real roots), where the formula is ``0/0`` or
@@ -105,7 +107,7 @@ _BALANCE_ITERATIONS = 4
 #: Largest ``n`` sorted by a network of compare-exchanges (:func:`_sort`), beyond it XLA's sort.
 _SORT_NETWORK_MAX = 16
 #: Largest ``n`` whose Hessenberg null vectors are unrolled (beyond: XLA loops, see there).
-_NULL_VECTORS_UNROLL_MAX = 8
+_NULL_VECTORS_UNROLL_MAX = 12
 
 
 # ---------------------------------------------------------------------------------------------
@@ -779,25 +781,79 @@ def _roots_matrix_jvp(method, eps, primals, tangents):
         lam = _roots_matrix(A, method, eps)
         raw, cos, radius, scale = _closed_derivative_parts(A, dA, lam)
         return lam, _regularise(lam, raw, cos, radius, jnp.trace(dA), scale, eps)
+    if method == "aberth":
+        # One balancing and Hessenberg reduction for the roots and their derivative.
+        parts = _aberth_parts(A)
+        # The roots through a custom rule of their own, given them: the derivative below is
+        # then differentiable again (2nd order) without computing the roots a second time.
+        lam = _roots_known(A, lax.stop_gradient(parts[-1]), eps)
+        return lam, _aberth_derivative(dA, lam, parts[:-1], eps)
     B, D = _balance(A)
     dB = dA / D[:, None] * D[None, :]
-    radius = None
-    if method == "lapack":
-        lam, vl, vr = lax.linalg.eig(B)
-        order = _sort_order(lam)
-        lam, vl, vr = lam[order], vl[:, order], vr[:, order]
-        raw, cos = _raw_from_vectors(vl, vr, dB)
-    else:
-        # Through the custom rule again, so that this rule is differentiable (2nd order).
-        lam = _roots_matrix(A, method, eps)
-        H, Q = _hessenberg(B, with_q=True)
-        radius = _inclusion_radius(_labudde(H), lam)
-        vr = Q @ _hessenberg_null_vectors(H, lam).T
-        Hf = jnp.flip(H.T, axis=(0, 1))  # upper Hessenberg; its null vectors, flipped,
-        vl = Q @ jnp.conj(jnp.flip(_hessenberg_null_vectors(Hf, lam), axis=1)).T  # are w
-        raw, cos = _raw_from_vectors(vl, vr, dB)
-    dlam = _regularise(lam, raw, cos, radius, jnp.trace(dA), _fro(B), eps)
-    return lam, dlam
+    lam, vl, vr = lax.linalg.eig(B)
+    order = _sort_order(lam)
+    lam, vl, vr = lam[order], vl[:, order], vr[:, order]
+    raw, cos = _raw_from_vectors(vl, vr, dB)
+    return lam, _regularise(lam, raw, cos, None, jnp.trace(dA), _fro(B), eps)
+
+
+def _aberth_parts(A, lam=None):
+    """``(B, D, H, Q, a, lam)`` for the ``"aberth"`` backend: balanced ``B = D^-1 A D``, its
+    Hessenberg form ``H = Q^T B Q``, the characteristic polynomial ``a`` of ``H`` (lowest power
+    first) and, unless given, its sorted roots ``lam`` (as :func:`_forward`'s: the reduction of
+    ``H`` does not depend on the accumulation of ``Q``)."""
+    B, D = _balance(A)
+    H, Q = _hessenberg(B, with_q=True)
+    a = _labudde(H)
+    if lam is None:
+        lam = _sort(_polynomial_zeros(a, "aberth", _fro(B)))
+    return B, D, H, Q, a, lam
+
+
+@partial(jax.custom_jvp, nondiff_argnums=(2,))
+def _roots_known(A, lam, eps: float | None):
+    """``lam``, the ``"aberth"`` roots of ``A`` computed already, with their derivative."""
+    del A, eps
+    return lam
+
+
+@_roots_known.defjvp
+def _roots_known_jvp(eps, primals, tangents):
+    (A, lam), (dA, _) = primals, tangents
+    parts = _aberth_parts(A, lam)
+    lam = _roots_known(A, lam, eps)  # differentiable again
+    return lam, _aberth_derivative(dA, lam, parts[:-1], eps)
+
+
+def _aberth_derivative(dA, lam, parts, eps: float | None):
+    """The regularised derivative of the ``"aberth"`` roots ``lam`` in the direction ``dA``,
+    from ``parts = (B, D, H, Q, a)`` of :func:`_aberth_parts`.
+
+    In Hessenberg coordinates: with ``H x = lambda x`` and ``u H = lambda u`` (``u`` a row,
+    both from one pivoted LU of ``H - lambda I``, :func:`_hessenberg_null_vectors`), ``v = Q x``
+    and ``w^H = u Q^T``, so ``w^H dB v = u dH x`` with the real ``dH = Q^T dB Q`` and ``w^H v =
+    u x``, ``|v| = |x|``, ``|w| = |u|``: no complex products with ``Q``."""
+    B, D, H, Q, a = parts
+    radius = _inclusion_radius(a, lam)
+    x, u = _hessenberg_null_vectors(H, lam)  # (shifts, n) each
+    dB = dA / D[:, None] * D[None, :]
+    dH = Q.T @ dB @ Q
+    raw, cos = _raw_from_hessenberg_vectors(u, x, dH)
+    return _regularise(lam, raw, cos, radius, jnp.trace(dA), _fro(B), eps)
+
+
+def _raw_from_hessenberg_vectors(u, x, dH):
+    """``(u_i dH x_i) / (u_i x_i)`` and ``|u_i x_i| / (|u_i| |x_i|)`` for rows ``u_i``, ``x_i``
+    (``(shifts, n)``, complex) and a real ``dH``; 0 where ``u_i x_i = 0`` exactly."""
+    x = _cscale(x, 1.0 / jnp.sqrt(jnp.sum(_abs2(x), axis=1, keepdims=True)))
+    u = _cscale(u, 1.0 / jnp.sqrt(jnp.sum(_abs2(u), axis=1, keepdims=True)))
+    # (real products: dH is real, the complex ones would be four times the work)
+    yr, yi = x.real @ dH.T, x.imag @ dH.T  # rows of dH x_i
+    num = lax.complex(
+        jnp.sum(u.real * yr - u.imag * yi, axis=1), jnp.sum(u.real * yi + u.imag * yr, axis=1)
+    )
+    c = jnp.sum(u * x, axis=1)
+    return _safe_div(num, c), _cabs(c)
 
 
 def _inclusion_radius(a, lam):
@@ -840,7 +896,11 @@ def _closed_derivative_parts(A, dA, lam):
     only the ``M_k`` and the powers of ``lambda_i``, never the complex adjugates. Straight-line
     code on the entries (as :func:`_charpoly_minors`): under ``vmap`` each operation is one
     elementwise pass over the batch, which XLA fuses without recomputation, where array code
-    (small matrix products, reductions over axes of length 4) is 5-10x slower on the CPU."""
+    (small matrix products, reductions over axes of length 4) is 5-10x slower on the CPU. The
+    per-eigenvalue part works on vectors over the ``n`` eigenvalues (elementwise, no
+    reductions), so that each entry of the ``M_k`` is read once for all of them: at large
+    batches (1e5 matrices) the gradient is bound by memory traffic, and this took a fifth off
+    it (the same operations, in the same order, as one eigenvalue at a time)."""
     n = A.shape[-1]
     E = _entries(A)
     logd = _balance_small(E)
@@ -862,41 +922,40 @@ def _closed_derivative_parts(A, dA, lam):
     # trace(M_k dB), linear in dA (M_0 = I: the trace)
     t = [sum(dB[i][i] for i in range(n))]
     t += [sum(Ms[k][i][j] * dB[j][i] for i in range(n) for j in range(n)) for k in range(1, n)]
-    raw, cos, radius = [], [], []
-    lr = [lam[i].real for i in range(n)]
-    li = [lam[i].imag for i in range(n)]
+    # Per eigenvalue: vectors over the n eigenvalues (each M_k entry read once for all of them)
+    lr, li = lam.real, lam.imag
     tiny = jnp.finfo(A.dtype).tiny
-    for i in range(n):
-        pr, pi = [jnp.ones_like(lr[i])], [jnp.zeros_like(li[i])]  # lambda_i^m
-        for _ in range(n - 1):
-            pr, pi = pr + [pr[-1] * lr[i] - pi[-1] * li[i]], pi + [pr[-1] * li[i] + pi[-1] * lr[i]]
-        dpr, dpi = None, None  # p'(lambda_i)
-        for j in range(n):
-            if j != i:
-                dr, di = lr[i] - lr[j], li[i] - li[j]
-                dpr, dpi = (dr, di) if dpr is None else (dpr * dr - dpi * di, dpr * di + dpi * dr)
-        nadj2 = 0.0  # ||adj(lambda_i)||_F^2, the entries summed on the fly
-        for r in range(n):
-            for q in range(n):
-                # sum_k lambda^(n-1-k) M_k[r, q], k = 0 (I) and k = n-1 (power 1) explicit
-                ar = Ms[n - 1][r][q] + sum(pr[n - 1 - k] * Ms[k][r][q] for k in range(1, n - 1))
-                ai = sum(pi[n - 1 - k] * Ms[k][r][q] for k in range(1, n - 1))
-                if r == q:
-                    ar, ai = ar + pr[n - 1], ai + pi[n - 1]
-                nadj2 = nadj2 + ar * ar + ai * ai
-        nadj = jnp.sqrt(nadj2)
-        adp = jnp.sqrt(dpr * dpr + dpi * dpi)
-        cos.append(jnp.minimum(jnp.where(nadj > 0, adp / jnp.where(nadj > 0, nadj, 1.0), 0.0), 1.0))
-        numr = t[n - 1] + sum(pr[n - 1 - k] * t[k] for k in range(n - 1))
-        numi = sum(pi[n - 1 - k] * t[k] for k in range(n - 1))
-        raw.append(_safe_div(lax.complex(numr, numi), lax.complex(dpr, dpi)))
-        hr, hi = jnp.ones_like(lr[i]), jnp.zeros_like(li[i])  # p(lambda_i), Horner
-        for k in range(n - 1, -1, -1):
-            hr, hi = hr * lr[i] - hi * li[i] + a[k], hr * li[i] + hi * lr[i]
-        # |lambda| <= n ||B||: no overflow for n <= 4
-        radius.append(n * jnp.sqrt(hr * hr + hi * hi) / jnp.maximum(adp, tiny))
+    pr, pi = [jnp.ones_like(lr)], [jnp.zeros_like(li)]  # lambda_i^m
+    for _ in range(n - 1):
+        pr, pi = pr + [pr[-1] * lr - pi[-1] * li], pi + [pr[-1] * li + pi[-1] * lr]
+    eye = jnp.eye(n, dtype=bool)
+    dr = jnp.where(eye, 1.0, lr[:, None] - lr[None, :])
+    di = jnp.where(eye, 0.0, li[:, None] - li[None, :])
+    dpr, dpi = dr[:, 0], di[:, 0]  # p'(lambda_i) = prod_(j != i) (lambda_i - lambda_j)
+    for j in range(1, n):
+        dpr, dpi = dpr * dr[:, j] - dpi * di[:, j], dpr * di[:, j] + dpi * dr[:, j]
+    nadj2 = 0.0  # ||adj(lambda_i)||_F^2, the entries summed on the fly
+    for r in range(n):
+        for q in range(n):
+            # sum_k lambda^(n-1-k) M_k[r, q], k = 0 (I) and k = n-1 (power 1) explicit
+            ar = Ms[n - 1][r][q] + sum(pr[n - 1 - k] * Ms[k][r][q] for k in range(1, n - 1))
+            ai = sum(pi[n - 1 - k] * Ms[k][r][q] for k in range(1, n - 1))
+            if r == q:
+                ar, ai = ar + pr[n - 1], ai + pi[n - 1]
+            nadj2 = nadj2 + ar * ar + ai * ai
+    nadj = jnp.sqrt(nadj2)
+    adp = jnp.sqrt(dpr * dpr + dpi * dpi)
+    cos = jnp.minimum(jnp.where(nadj > 0, adp / jnp.where(nadj > 0, nadj, 1.0), 0.0), 1.0)
+    numr = t[n - 1] + sum(pr[n - 1 - k] * t[k] for k in range(n - 1))
+    numi = sum(pi[n - 1 - k] * t[k] for k in range(n - 1))
+    raw = _safe_div(lax.complex(numr, numi), lax.complex(dpr, dpi))
+    hr, hi = jnp.ones_like(lr), jnp.zeros_like(li)  # p(lambda_i), Horner
+    for k in range(n - 1, -1, -1):
+        hr, hi = hr * lr - hi * li + a[k], hr * li + hi * lr
+    # |lambda| <= n ||B||: no overflow for n <= 4
+    radius = n * jnp.sqrt(hr * hr + hi * hi) / jnp.maximum(adp, tiny)
     scale = jnp.sqrt(sum(B[i][j] ** 2 for i in range(n) for j in range(n)))
-    return jnp.stack(raw), jnp.stack(cos), jnp.stack(radius), scale
+    return raw, cos, radius, scale
 
 
 def _balance_small(E, iterations: int = _BALANCE_ITERATIONS):
@@ -922,16 +981,26 @@ def _balance_small(E, iterations: int = _BALANCE_ITERATIONS):
 
 
 def _hessenberg_null_vectors(H, lam):
-    """Right null vectors of ``H - lam_i I`` (``H`` upper Hessenberg), one row per shift:
-    pivoted Hessenberg LU (adjacent-row pivoting), whose last pivot is the one that vanishes
-    when ``H`` is unreduced, then back-substitution from ``x_n = 1`` (smooth in ``H`` and
-    ``lam``, so differentiable again). If the last pivot is not small (a reduced ``H``), one
-    step of inverse iteration ``U x = 1`` with vanishing pivots replaced by ``eps ||H||``.
-    Scaled to a largest entry of 1. For ``n <= 8`` unrolled on columns (lists of per-shift
-    vectors, static indices): every operation is elementwise over the shifts (and, under
-    ``vmap``, the batch), which XLA fuses without recomputation; its loops with dynamic slices
-    of these small complex arrays were 4x slower on the CPU at n = 8 (1.3x at n = 12, where
-    the unrolled form compiles 2.5x longer: larger ``n`` keeps the loops)."""
+    """Right and left null vectors of ``H - lam_i I`` (``H`` upper Hessenberg), one row per
+    shift: ``(x, u)`` with ``(H - lam_i I) x_i ~ 0`` and ``u_i (H - lam_i I) ~ 0`` (``u_i`` a
+    row: the left eigenvector is ``conj(u_i)``), each scaled to a largest entry of 1.
+
+    One pivoted Hessenberg LU (adjacent-row pivoting) ``G (H - lam I) = U``, ``G = G_(n-2) ..
+    G_0``, ``G_k`` a swap of rows ``k``, ``k+1`` (or none) and an elimination in row ``k+1``.
+    When ``H`` is unreduced the last pivot ``u_nn`` is the one that vanishes; then ``x`` is the
+    back-substitution from ``x_n = 1`` (``U x = u_nn x_n e_n``) and ``u = e_n^T G`` (``u (H -
+    lam I) = e_n^T U = u_nn e_n^T``): the rows ``k``, ``k+1`` of ``G_k`` applied to ``e_n^T``,
+    ``O(n)`` work. If the last pivot is not small (a reduced ``H``), one step of inverse
+    iteration from the same factors instead: ``U x = 1`` and ``r U = 1^T``, ``u = r G``, with
+    vanishing pivots replaced by ``eps ||H||``. Smooth in ``H`` and ``lam`` (differentiable
+    again). For ``n <=`` :data:`_NULL_VECTORS_UNROLL_MAX` (12) unrolled on columns (lists of
+    per-shift vectors, static indices): every operation is elementwise over the shifts (and,
+    under ``vmap``, the batch). An optimization barrier after each elimination and
+    substitution step keeps XLA from fusing the whole chain and recomputing each step in every
+    consumer (5x faster at n = 12 with them). The loops with dynamic slices
+    (:func:`_hessenberg_null_vectors_scan`, for larger ``n``) were 4x slower on the CPU at
+    n = 8 and 7x at n = 12 (76 against 10 us a 12x12 matrix, batched; the unrolled gradient
+    compiles in about 15 s there against 11 s)."""
     n = H.shape[-1]
     if n > _NULL_VECTORS_UNROLL_MAX:
         return _hessenberg_null_vectors_scan(H, lam)
@@ -944,6 +1013,7 @@ def _hessenberg_null_vectors(H, lam):
         return {j: (Hc[k, j] + zero - lam) if j == k else Hc[k, j] + zero for j in range(n)}
 
     U = []  # U[k][j], j >= k: row k of U
+    ells, swaps = [], []
     cur = row(0)
     for k in range(n - 1):
         nxt = row(k + 1)
@@ -952,7 +1022,10 @@ def _hessenberg_null_vectors(H, lam):
         bot = {j: jnp.where(swap, cur[j], nxt[j]) for j in range(k, n)}
         ell = bot[k] * _crecip(top[k])
         cur = {j: bot[j] - ell * top[j] for j in range(k + 1, n)}
+        cur, top, ell = lax.optimization_barrier((cur, top, ell))
         U.append(top)
+        ells.append(ell)
+        swaps.append(swap)
     U.append(cur)
 
     # Usually the last pivot is the (near-)zero one: then x_n = 1 and U[:n-1] x = 0. If it is
@@ -961,57 +1034,135 @@ def _hessenberg_null_vectors(H, lam):
     small_last = _abs2(d_last) <= (jnp.sqrt(jnp.finfo(H.dtype).eps) * _fro(H)) ** 2
     rhs = jnp.where(small_last, 0.0, 1.0)
     d_last = jnp.where(_abs2(d_last) < tiny**2, tiny, d_last)
-    x = [None] * n  # x[j] (shifts,): component j of each null vector
-    x[n - 1] = jnp.where(small_last, 1.0, _crecip(d_last)).astype(cdt)
-    for k in range(n - 2, -1, -1):
+    inv_d = [None] * n
+    for k in range(n - 1):
         d = U[k][k]
-        d = jnp.where(_abs2(d) < tiny**2, tiny, d)
+        inv_d[k] = _crecip(jnp.where(_abs2(d) < tiny**2, tiny, d))
+    inv_d[n - 1] = _crecip(d_last)
+    x = [None] * n  # x[j] (shifts,): component j of each null vector
+    x[n - 1] = jnp.where(small_last, 1.0, inv_d[n - 1]).astype(cdt)
+    for k in range(n - 2, -1, -1):
         acc = sum(U[k][j] * x[j] for j in range(k + 1, n))
-        x[k] = (rhs - acc) * _crecip(d)
-    x = jnp.stack(x, axis=1)
+        x[k] = lax.optimization_barrier((rhs - acc) * inv_d[k])
+    # left: r U = rhs^T (0 but r_n = 1, or 1^T), then u = r G_(n-2) ... G_0
+    r = [None] * n
+    for j in range(n - 1):
+        acc = sum((r[i] * U[i][j] for i in range(j)), start=zero)
+        r[j] = lax.optimization_barrier((rhs - acc) * inv_d[j])
+    acc = sum(r[i] * U[i][n - 1] for i in range(n - 1))
+    r[n - 1] = jnp.where(small_last, 1.0, (1.0 - acc) * inv_d[n - 1]).astype(cdt)
+    u = _apply_eliminations(r, ells, swaps)
+    x, u = jnp.stack(x, axis=1), jnp.stack(u, axis=1)
+    return _scale_max(x), _scale_max(u)
+
+
+def _apply_eliminations(r, ells, swaps):
+    """``r G_(n-2) ... G_0`` for a row ``r`` (list of per-shift components) and the steps
+    ``G_k`` of the pivoted Hessenberg LU: ``(ell_k, swap_k)``, rows ``k``, ``k+1`` swapped if
+    ``swap_k``, then ``ell_k`` times row ``k`` taken from row ``k+1``."""
+    r = list(r)
+    for k in range(len(ells) - 1, -1, -1):
+        rk = r[k] - ells[k] * r[k + 1]  # (r E_k)_k, E_k = I - ell_k e_(k+1) e_k^T
+        r[k], r[k + 1] = lax.optimization_barrier(
+            (jnp.where(swaps[k], r[k + 1], rk), jnp.where(swaps[k], rk, r[k + 1]))
+        )
+    return r
+
+
+def _scale_max(x):
+    """Rows of ``x`` scaled to a largest entry of modulus 1."""
     return _cscale(x, 1.0 / jnp.sqrt(jnp.max(_abs2(x), axis=1, keepdims=True)))
 
 
 def _hessenberg_null_vectors_scan(H, lam):
-    """:func:`_hessenberg_null_vectors` with XLA loops (``scan``): for larger ``n``, where the
-    unrolled form compiles much longer (20 s for a 12x12 gradient) for little gain."""
+    """:func:`_hessenberg_null_vectors` with an XLA loop (``scan``) for the elimination and
+    one for the back-substitution, for ``n >`` :data:`_NULL_VECTORS_UNROLL_MAX`, where the
+    unrolled form's compile time grows like ``n^2``. Real arithmetic on the real and
+    imaginary parts (XLA's complex arrays vectorise poorly on the CPU); the forward
+    substitution ``r U = 1^T`` of the fallback runs inside the elimination, row by row as
+    the rows of ``U`` are final; the ``O(n)`` application of ``G`` is unrolled."""
     n = H.shape[-1]
-    cdt = _complex_dtype(H.dtype)
-    tiny = jnp.finfo(H.dtype).eps * (_fro(H) + jnp.finfo(H.dtype).tiny)
+    dt = H.dtype
+    tiny = jnp.finfo(dt).eps * (_fro(H) + jnp.finfo(dt).tiny)
     idx = jnp.arange(n)
-    Hc = H.astype(cdt)
+    lr, li = lam.real, lam.imag
+    zero = jnp.zeros((lam.shape[0], n), dt)
 
     def row(k):
-        return Hc[k][None, :] - lam[:, None] * (idx == k).astype(cdt)[None, :]
+        ek = (idx == k).astype(dt)[None, :]
+        return H[k][None, :] - lr[:, None] * ek, -li[:, None] * ek
 
-    def elim(cur, k):
-        nxt = row(k + 1)
-        swap = (_abs2(nxt[:, k]) > _abs2(cur[:, k]))[:, None]
-        top, bot = jnp.where(swap, nxt, cur), jnp.where(swap, cur, nxt)
-        ell = bot[:, k] * _crecip(top[:, k])
-        return bot - ell[:, None] * top, top
+    def recip(zr, zi):  # 1 / z, the pivot z replaced by tiny where it (nearly) vanishes
+        d = zr * zr + zi * zi
+        small = d < tiny**2
+        zr = jnp.where(small, tiny, zr)
+        zi = jnp.where(small, 0.0, zi)
+        inv = 1.0 / jnp.where(small, tiny**2, d)
+        return zr * inv, -zi * inv
 
-    last, U = lax.scan(elim, row(0), jnp.arange(n - 1))
-    U = jnp.concatenate([U, last[None]], axis=0)  # (n, shifts, n), U[k] is row k of U
+    def elim(carry, k):
+        cr, ci, ar, ai = carry  # current row k; acc = sum_(i<k) r_i U[i] of r U = 1^T
+        nr, ni = row(k + 1)
+        ck_r, ck_i = cr[:, k], ci[:, k]
+        nk_r, nk_i = nr[:, k], ni[:, k]
+        swap = nk_r * nk_r + nk_i * nk_i > ck_r * ck_r + ck_i * ck_i
+        sw = swap[:, None]
+        tr, ti = jnp.where(sw, nr, cr), jnp.where(sw, ni, ci)
+        br, bi = jnp.where(sw, cr, nr), jnp.where(sw, ci, ni)
+        pr, pi = jnp.where(swap, nk_r, ck_r), jnp.where(swap, nk_i, ck_i)
+        qr, qi = jnp.where(swap, ck_r, nk_r), jnp.where(swap, ck_i, nk_i)
+        d = pr * pr + pi * pi
+        ok = d > 0
+        inv = jnp.where(ok, 1.0 / jnp.where(ok, d, 1.0), 0.0)
+        er, ei = (qr * pr + qi * pi) * inv, (qi * pr - qr * pi) * inv  # ell = q / p
+        er_, ei_ = er[:, None], ei[:, None]
+        new = (br - (er_ * tr - ei_ * ti), bi - (er_ * ti + ei_ * tr))
+        ipr, ipi = recip(pr, pi)
+        sr, si = 1.0 - ar[:, k], -ai[:, k]
+        rr, ri = sr * ipr - si * ipi, sr * ipi + si * ipr  # r_k
+        rr_, ri_ = rr[:, None], ri[:, None]
+        acc = (ar + rr_ * tr - ri_ * ti, ai + rr_ * ti + ri_ * tr)
+        return new + acc, (tr, ti, er, ei, swap, ipr, ipi, rr, ri)
 
+    r0r, r0i = row(0)
+    (lr_, li_, ar, ai), (Ur, Ui, ellr, elli, swaps, ipr, ipi, rr, ri) = lax.scan(
+        elim, (r0r, r0i, zero, zero), jnp.arange(n - 1)
+    )
     # Usually the last pivot is the (near-)zero one: then x_n = 1 and U[:n-1] x = 0. If it is
     # not (a reduced H), one step of inverse iteration U x = 1 instead.
-    d_last = last[:, n - 1]
-    small_last = _abs2(d_last) <= (jnp.sqrt(jnp.finfo(H.dtype).eps) * _fro(H)) ** 2
+    dr, di = lr_[:, n - 1], li_[:, n - 1]
+    small_last = dr * dr + di * di <= (jnp.sqrt(jnp.finfo(dt).eps) * _fro(H)) ** 2
     rhs = jnp.where(small_last, 0.0, 1.0)
-    d_last = jnp.where(_abs2(d_last) < tiny**2, tiny, d_last)
-    x_last = jnp.where(small_last, 1.0, _crecip(d_last))
-    x0 = jnp.where(idx == n - 1, x_last[:, None], 0.0).astype(cdt)
+    lpr, lpi = recip(dr, di)
+    x_r = jnp.where(small_last, 1.0, lpr)
+    x_i = jnp.where(small_last, 0.0, lpi)
+    last = idx == n - 1
+    x0 = (jnp.where(last, x_r[:, None], 0.0), jnp.where(last, x_i[:, None], 0.0))
 
-    def back(x, k):
-        Uk = U[k]
-        d = Uk[:, k]
-        d = jnp.where(_abs2(d) < tiny**2, tiny, d)
-        xk = (rhs - jnp.sum(Uk * x, axis=1)) * _crecip(d)  # x is still 0 at k
-        return jnp.where(idx == k, xk[:, None], x), None
+    def back(x, inputs):
+        k, ur, ui, pr, pi = inputs
+        xr, xi = x  # still 0 at k
+        sr = rhs - jnp.sum(ur * xr - ui * xi, axis=1)
+        si = -jnp.sum(ur * xi + ui * xr, axis=1)
+        kr, ki = sr * pr - si * pi, sr * pi + si * pr
+        at = idx == k
+        return (jnp.where(at, kr[:, None], xr), jnp.where(at, ki[:, None], xi)), None
 
-    x, _ = lax.scan(back, x0, jnp.arange(n - 2, -1, -1))
-    return _cscale(x, 1.0 / jnp.sqrt(jnp.max(_abs2(x), axis=1, keepdims=True)))
+    (xr, xi), _ = lax.scan(back, x0, (jnp.arange(n - 1), Ur, Ui, ipr, ipi), reverse=True)
+    # left: r U = 1^T (the fallback; computed in the elimination) or r = e_n^T; u = r G
+    sr, si = 1.0 - ar[:, n - 1], -ai[:, n - 1]
+    rl_r, rl_i = sr * lpr - si * lpi, sr * lpi + si * lpr
+    keep = ~small_last
+    comps = [(jnp.where(keep, rr[j], 0.0), jnp.where(keep, ri[j], 0.0)) for j in range(n - 1)]
+    comps.append((jnp.where(keep, rl_r, 1.0), jnp.where(keep, rl_i, 0.0)))
+    for k in range(n - 2, -1, -1):
+        (ar_, ai_), (br_, bi_) = comps[k], comps[k + 1]
+        er, ei, sw = ellr[k], elli[k], swaps[k]
+        kr, ki = ar_ - (er * br_ - ei * bi_), ai_ - (er * bi_ + ei * br_)
+        comps[k] = (jnp.where(sw, br_, kr), jnp.where(sw, bi_, ki))
+        comps[k + 1] = (jnp.where(sw, kr, br_), jnp.where(sw, ki, bi_))
+    u = lax.complex(jnp.stack([c[0] for c in comps], 1), jnp.stack([c[1] for c in comps], 1))
+    return _scale_max(lax.complex(xr, xi)), _scale_max(u)
 
 
 def default_regularization(dtype=jnp.float64) -> float:

@@ -558,3 +558,204 @@ def test_vectorised_replacements_of_library_calls():
     got = np.asarray(R._sort(jnp.asarray(vals)))
     order = np.lexsort((-vals.imag, -vals.real), axis=-1)
     np.testing.assert_array_equal(got, np.take_along_axis(vals, order, axis=-1))
+
+
+@functools.cache
+def _null_vectors_jit(impl):
+    null_vectors = {
+        "unrolled": R._hessenberg_null_vectors,
+        "scan": R._hessenberg_null_vectors_scan,
+    }[impl]
+
+    def fun(A):
+        B, _ = R._balance(A)
+        H, _ = R._hessenberg(B, with_q=True)
+        lam = R._roots_matrix(A, "aberth", None)
+        x, u = null_vectors(H, lam)
+        return H, lam, x, u
+
+    return jax.jit(jax.vmap(fun))
+
+
+def _null_vector_cases(rng, n):
+    """A random matrix and a block upper-triangular one (its Hessenberg form is reduced: for
+    the roots of the leading block a pivot before the last one vanishes, the fallback)."""
+    A = rng.standard_normal((2, n, n))
+    A[1, n // 2 :, : n // 2] = 0.0
+    return A
+
+
+@pytest.mark.parametrize(
+    ("n", "impl"),
+    # the unrolled form (what "aberth" uses up to n = 12) and the loops (beyond), both at 12
+    [(6, "unrolled"), (12, "unrolled"), (12, "scan")],
+)
+def test_left_and_right_hessenberg_null_vectors_from_one_lu(n, impl):
+    """The right and left null vectors of ``H - lambda_i I`` from one pivoted LU
+    (:func:`jaxheli.roots._hessenberg_null_vectors` and its ``scan`` form) against LAPACK's
+    eigenvectors of ``H`` (the angle) and as residuals, on a random matrix and on a reduced
+    Hessenberg form."""
+    rng = np.random.default_rng(20 + n)
+    As = _null_vector_cases(rng, n)
+    Hs, lams, xs, us = (np.asarray(t) for t in _null_vectors_jit(impl)(jnp.asarray(As)))
+    sub = np.abs(np.diagonal(Hs[1], offset=-1))
+    assert sub.min() <= 1e-14 * np.linalg.norm(Hs[1])  # the second case is reduced
+    for H, lam, x, u in zip(Hs, lams, xs, us, strict=True):
+        scale = np.linalg.norm(H)
+        w, vl, vr = (np.asarray(t) for t in jax.lax.linalg.eig(jnp.asarray(H)))
+        for i in range(n):
+            M = H - lam[i] * np.eye(n)
+            assert np.linalg.norm(M @ x[i]) <= 1e-12 * scale * np.linalg.norm(x[i])
+            assert np.linalg.norm(u[i] @ M) <= 1e-12 * scale * np.linalg.norm(u[i])
+            j = int(np.argmin(np.abs(w - lam[i])))
+            for got, ref in ((x[i], vr[:, j]), (np.conj(u[i]), vl[:, j])):
+                cos = abs(np.vdot(ref, got)) / (np.linalg.norm(ref) * np.linalg.norm(got))
+                assert cos >= 1.0 - 1e-8, (i, cos)
+
+
+def test_scan_and_unrolled_null_vectors_agree():
+    """The two forms of the pivoted-LU null vectors are the same computation (n = 12): equal
+    on an unreduced Hessenberg form; on a reduced one, where the fallback's vanishing pivots
+    (replaced by ``eps ||H||``) amplify rounding differences, the same direction."""
+    As = jnp.asarray(_null_vector_cases(np.random.default_rng(3), 12))
+    _, _, x1, u1 = (np.asarray(t) for t in _null_vectors_jit("unrolled")(As))
+    _, _, x2, u2 = (np.asarray(t) for t in _null_vectors_jit("scan")(As))
+    np.testing.assert_allclose(x1[0], x2[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(u1[0], u2[0], rtol=0, atol=1e-12)
+    for a, b in ((x1[1], x2[1]), (u1[1], u2[1])):
+        cos = np.abs(np.sum(np.conj(a) * b, axis=1))
+        cos /= np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+        assert np.all(cos >= 1.0 - 1e-10), cos
+
+
+def _objective(lam):
+    """A smooth scalar of the roots that weighs them unequally (its gradient sees each root's
+    own derivative, not only the sum) plus the smooth spectral abscissa."""
+    k = jnp.arange(1, lam.shape[-1] + 1)
+    return (
+        jnp.sum(k * lam.real**3)
+        + jnp.sum(k * lam.imag**2)
+        + objectives.smooth_spectral_abscissa(lam, 0.1)
+    )
+
+
+@functools.cache
+def _objective_fns(method):
+    f = jax.jit(lambda A: _objective(R.roots(A, method)))
+    return f, jax.jit(jax.grad(lambda A: _objective(R.roots(A, method))))
+
+
+def _scalar_fd_check(method, A, rtol=1e-6, directions=3, seed=0):
+    """The gradient of :func:`_objective` against central differences (Richardson)."""
+    f, g = _objective_fns(method)
+    A = jnp.asarray(A)
+    G = np.asarray(g(A))
+    assert np.all(np.isfinite(G))
+    rng = np.random.default_rng(seed)
+    scale = float(jnp.linalg.norm(A))
+    h = 1e-4 * scale
+
+    def central(E, h):
+        return (float(f(A + h * E)) - float(f(A - h * E))) / (2 * h)
+
+    for _ in range(directions):
+        E = rng.standard_normal(A.shape) / A.shape[0]
+        fd = (4 * central(E, h / 2) - central(E, h)) / 3
+        an = float(np.sum(G * E))
+        assert abs(an - fd) <= rtol * (abs(fd) + np.linalg.norm(G) * np.linalg.norm(E)), (an, fd)
+
+
+def _separated(n, seed, reduced=False):
+    """A = V Lambda V^-1 with roots at least 0.2 apart (real ones and pairs, as
+    :func:`well_separated`, but seeded); ``reduced``: ``V`` and the block diagonal ``Lambda``
+    block upper triangular (split at ``n // 2``), so ``A`` is too and its Hessenberg form is
+    reduced: the null vectors take the inverse-iteration fallback for some roots."""
+    rng = np.random.default_rng(seed)
+    half = n // 2
+    for _ in range(200):
+        blocks, lam, k = np.zeros((n, n)), [], 0
+        while k < n:
+            if k + 1 < n and k + 1 != half and rng.uniform() < 0.5:  # (no pair across half)
+                z = complex(rng.uniform(-2, 1), rng.uniform(0.3, 2))
+                blocks[k : k + 2, k : k + 2] = [[z.real, z.imag], [-z.imag, z.real]]
+                lam += [z, z.conjugate()]
+                k += 2
+            else:
+                blocks[k, k] = rng.uniform(-2, 1)
+                lam.append(complex(blocks[k, k]))
+                k += 1
+        lam = np.array(lam)
+        gaps = np.abs(lam[:, None] - lam[None, :]) + 10 * np.eye(n)
+        if gaps.min() > 0.2 and np.min(np.abs(lam)) > 0.2:
+            break
+    V = np.linalg.qr(rng.standard_normal((n, n)))[0] * np.exp(rng.uniform(-0.5, 0.5, n))
+    if reduced:
+        V[half:, :half] = 0.0
+        V += 2 * np.eye(n)  # well conditioned
+    return V @ blocks @ np.linalg.inv(V)
+
+
+@pytest.mark.parametrize("n", [6, 12])
+def test_aberth_gradient_matches_finite_differences_up_to_12x12(n):
+    """The "aberth" gradient (one Hessenberg reduction, left and right null vectors from one
+    LU) against central differences in float64, on well-separated matrices and on block
+    upper-triangular ones (a reduced Hessenberg form: the inverse-iteration fallback)."""
+    for seed in range(2):
+        _scalar_fd_check("aberth", _separated(n, seed))
+        A = _separated(n, 10 + seed, reduced=True)
+        lam = np.linalg.eigvals(A)
+        gaps = np.abs(lam[:, None] - lam[None, :]) + 10 * np.eye(n)
+        assert gaps.min() > 1e-2  # well separated (the FD check needs it)
+        _scalar_fd_check("aberth", A, rtol=1e-5)
+
+
+@functools.cache
+def _sum_and_abscissa_grads(method):
+    def sum_real(A):
+        return jnp.sum(R.roots(A, method).real)
+
+    def ssa(A):
+        return objectives.smooth_spectral_abscissa(R.roots(A, method), 0.1)
+
+    return jax.jit(jax.grad(sum_real)), jax.jit(ssa), jax.jit(jax.grad(ssa))
+
+
+@pytest.mark.parametrize("case", ["Jordan blocks (similar)", "repeated (diagonal)"])
+def test_aberth_gradients_finite_at_jordan_blocks_12x12(case):
+    """12x12, "aberth": a Jordan block of 2 and one of 3 (similar, so a full matrix), or a
+    diagonal matrix with a double and a triple root (a reduced Hessenberg form): finite
+    gradients, d(sum Re lambda)/dA = I exactly (the regularisation hands the removed part
+    back), and a small step along minus the gradient of the smooth abscissa decreases it."""
+    n = 12
+    rng = np.random.default_rng(8)
+    # (the rightmost root simple, as in the 4x4 cases: a step along the gradient splits a
+    # Jordan block by the square root of its size, which at the abscissa would dominate)
+    diag = np.array([-0.8, -0.8, -1.2, -1.2, -1.2, -1.5, -2.0, -2.5, -3.0, -3.5, -0.2, -4.0])
+    J = np.diag(diag)
+    if case.startswith("Jordan"):
+        J[0, 1] = J[2, 3] = J[3, 4] = 1.0
+        T = rng.standard_normal((n, n)) + 3 * np.eye(n)
+        A = T @ J @ np.linalg.inv(T)
+    else:
+        A = J
+    grad_sum, ssa, grad_ssa = _sum_and_abscissa_grads("aberth")
+    A = jnp.asarray(A)
+    g = np.asarray(grad_sum(A))
+    assert np.all(np.isfinite(g))
+    np.testing.assert_allclose(g, np.eye(n), atol=1e-8)
+    G = np.asarray(grad_ssa(A))
+    assert np.all(np.isfinite(G)) and np.linalg.norm(G) > 0
+    step = 1e-3 / np.linalg.norm(G)
+    assert float(ssa(A - step * G)) < float(ssa(A)) - 1e-3 * step * np.sum(G**2)
+
+
+def test_second_derivatives_of_aberth_at_7x7():
+    """The "aberth" rule is differentiable again at a size where the roots and the null
+    vectors have more structure than at 4x4 (Hessian-vector product against FD of the
+    gradient)."""
+    A = jnp.asarray(_separated(7, 3))
+    E = jnp.asarray(np.random.default_rng(12).standard_normal((7, 7)))
+    g, hvp = _hvp("aberth")
+    h = 1e-5
+    fd = (np.asarray(g(A + h * E)) - np.asarray(g(A - h * E))) / (2 * h)
+    np.testing.assert_allclose(np.asarray(hvp(A, E)), fd, rtol=1e-6, atol=1e-6 * np.abs(fd).max())
