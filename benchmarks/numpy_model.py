@@ -156,9 +156,12 @@ def solve_inflow(P: Params, c0, c1, mu2, mu_z):
     x = np.sqrt(np.abs(c0) / 2.0 + 1e-8) + np.abs(mu_z)
     for _ in range(P.inflow_iterations):
         lam = x - mu_z
-        s = np.sqrt(mu2 + lam**2)
+        s2 = mu2 + lam**2
+        s = np.sqrt(s2)
         r = 2.0 * x * s - (c0 + c1 * lam)
-        x = x - r / (2.0 * s + 2.0 * x * lam / s - c1)
+        # At s = 0 (an unloaded rotor in hover) the library takes d(x s)/dx = 0, the limit.
+        ds = np.where(s2 > 0.0, 2.0 * x * lam / np.where(s2 > 0.0, s, 1.0), 0.0)
+        x = x - r / (2.0 * s + ds - c1)
     return x
 
 

@@ -18,7 +18,7 @@ import jaxheli
 from benchmarks import baselines, flops, gpu
 from benchmarks import numpy_model as nm
 
-SPEEDS = (5.0, 60.0)  # m/s: near hover and fast forward flight
+SPEEDS = (5.0, 60.0, 0.0)  # m/s: near hover, fast forward flight, hover (unloaded tail rotor)
 CLIMB = 0.05  # rad
 # The same preset, function and argument types as tests/test_statespace.py: in a full run the
 # compilation cache of tests/conftest.py serves this compilation.
