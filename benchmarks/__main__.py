@@ -122,6 +122,8 @@ def summary(results: dict) -> dict:
                 "forward_s",
                 "grad_s",
                 "grad_over_forward",
+                "jacfwd_s",
+                "jacfwd_over_forward",
                 "fd_forward_n+1_s",
                 "fd_central_2n_s",
                 "fd_forward_batched_s",
@@ -197,7 +199,8 @@ def format_summary(s: dict) -> str:
     g = s.get("gradient")
     if g:
         lines.append(
-            f"gradient / forward: {g['grad_over_forward']:.2f} (FD central "
+            f"gradient / forward: {g['grad_over_forward']:.2f} reverse mode, "
+            f"{g.get('jacfwd_over_forward', float('nan')):.2f} forward mode (FD central "
             f"{g['fd_central_over_grad']:.2f}x the AD gradient's time)"
         )
     pl = s.get("physical_limit")

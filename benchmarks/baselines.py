@@ -327,10 +327,13 @@ def gradient_benchmark(repeats: int = 5, full: bool = True) -> dict:
 
     fwd = jax.jit(objective)
     grad = jax.jit(jax.grad(objective))
+    # Forward mode (one tangent per parameter), what optim.place_roots uses by default
+    # (jacobian="forward"): for a few parameters it is the cheaper of the two.
+    grad_fwd = jax.jit(jax.jacfwd(objective))
     vg = jax.jit(jax.value_and_grad(objective))
     fwd_batched = jax.jit(jax.vmap(objective))  # all FD designs in one call
     out = {"preset": GRADIENT_PRESET, "params": list(names), "speeds_kt": list(GRADIENT_SPEEDS_KT)}
-    cases = [("forward", fwd, theta0), ("grad", grad, theta0)]
+    cases = [("forward", fwd, theta0), ("grad", grad, theta0), ("jacfwd", grad_fwd, theta0)]
     if full:
         cases.append(("value_and_grad", vg, theta0))
         cases.append(("forward_batched_3", fwd_batched, jnp.stack([theta0] * 3)))
@@ -378,6 +381,10 @@ def gradient_benchmark(repeats: int = 5, full: bool = True) -> dict:
     out["objective"] = f0
     out["grad_ad"] = g_ad.tolist()
     out["grad_over_forward"] = out["grad_s"] / out["forward_s"]
+    out["jacfwd_over_forward"] = out["jacfwd_s"] / out["forward_s"]
+    out["jacfwd_rel_err_vs_grad"] = float(
+        np.max(np.abs(np.asarray(grad_fwd(theta0)) - g_ad) / np.abs(g_ad))
+    )
     if full:
         out["value_and_grad_over_forward"] = out["value_and_grad_s"] / out["forward_s"]
     out["fd_central_over_grad"] = out["fd_central_2n_s"] / out["grad_s"]
@@ -494,6 +501,7 @@ def run(quick: bool = False, big: bool = False) -> dict:
             else {}
         ),
         "grad_over_forward": res["gradient"]["grad_over_forward"],
+        "jacfwd_over_forward": res["gradient"]["jacfwd_over_forward"],
         **(
             {
                 "coupled_vs_numpy_loop": res["coupled_numpy_loop"]["s_per_point"]
@@ -599,7 +607,8 @@ def format_results(res: dict) -> str:
         f"gradient of sum over {len(g['speeds_kt'])} speeds of the smooth spectral abscissa "
         f"w.r.t. {', '.join(g['params'])}:",
         f"  forward {g['forward_s'] * 1e3:.2f} ms, jax.grad {g['grad_s'] * 1e3:.2f} ms "
-        f"({g['grad_over_forward']:.2f} x forward)"
+        f"({g['grad_over_forward']:.2f} x forward), forward-mode jax.jacfwd "
+        f"{g['jacfwd_s'] * 1e3:.2f} ms ({g['jacfwd_over_forward']:.2f} x)"
         + (
             f", value_and_grad {g['value_and_grad_s'] * 1e3:.2f} ms "
             f"({g['value_and_grad_over_forward']:.2f} x)"
@@ -631,7 +640,8 @@ def format_results(res: dict) -> str:
         "",
         f"ratios: {r['vs_numpy_loop']:.0f}x the NumPy loop (target 1000), "
         f"{r['vs_numpy_vectorised']:.2f}x vectorised NumPy (target 5), "
-        f"grad/forward {r['grad_over_forward']:.2f} (target <= 4)",
+        f"grad/forward {r['grad_over_forward']:.2f} reverse mode, "
+        f"{r['jacfwd_over_forward']:.2f} forward mode (target <= 4)",
         f"peak RSS {res['peak_rss_bytes'] / 2**20:.0f} MiB; wall {res['wall_s']:.0f} s",
     ]
     return "\n".join(lines)

@@ -6,7 +6,8 @@ speed x hub stiffness of ``generic_hingeless``, ``fn = roots(longitudinal(heli, 
 plus the trim's ``converged`` flag (trim + derivatives + roots per point), chunked from the
 default 1 GiB memory budget, float64. Reported per configuration: compile time, run time (all
 chunks, compile excluded), points per second, chunk size and count, the process's peak RSS
-(``ru_maxrss``: interpreter, JAX, the XLA compiler and the sweep together), the sweep's own
+(``VmHWM`` of ``/proc/self/status``: interpreter, JAX, the XLA compiler and the sweep together;
+not ``ru_maxrss``, which on Linux keeps the parent's peak across fork and exec), the sweep's own
 estimate of its memory (results + chunks in flight) and the machine's load average before and
 after (other jobs on a shared 2-core machine change the timings by up to 2x). The 4-device
 results are compared with the 1-device ones on the first points.
@@ -58,9 +59,24 @@ def grid(n: int):
     return np.linspace(*HUB_STIFFNESS_RANGE, a), np.linspace(*SPEED_RANGE, b)
 
 
+def peak_rss_bytes() -> int:
+    """This process's peak resident set (bytes): ``VmHWM`` where Linux has it. ``ru_maxrss``
+    only as the fallback: on Linux a child started from a large parent reports the parent's
+    peak there (it survives fork and exec), which made a 200 MB sweep read 5 GB."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
 def worker(n: int, sample_path: str | None, budget: int | None) -> dict:
     """Run one sweep in this process; return its figures (JSON-ready)."""
-    import resource
     import time
 
     import jax
@@ -70,7 +86,7 @@ def worker(n: int, sample_path: str | None, budget: int | None) -> dict:
     import jaxheli
     from jaxheli.sweep import DEFAULT_MEMORY_BUDGET, sweep
 
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    rss0 = peak_rss_bytes()
     heli = jaxheli.presets.load(PRESET)
     k, v = grid(n)
     budget = DEFAULT_MEMORY_BUDGET if budget is None else budget
@@ -84,7 +100,7 @@ def worker(n: int, sample_path: str | None, budget: int | None) -> dict:
         progress=False,
     )
     wall = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    peak = peak_rss_bytes()
     info = res.info
     if sample_path:
         flat = res["roots"].reshape(-1, 4)[:SAMPLE]
