@@ -73,9 +73,9 @@ class SolverConfig:
     ``xla_optimization_level``: XLA's backend optimisation level for the compiled step
     (``None``: XLA's default). The step is one large program that XLA compiles once and
     runs a few hundred times, so compilation dominates a run: on a 2-core CPU level 0
-    compiled the ``lon`` benchmark's step about 5 s faster (24.6 s against 29.3 s for the
-    whole run) and ran it 1.6x slower (1.29 s against 0.79 s for 300 steps), with the same
-    result. Raise it (``None``) for runs of thousands of steps.
+    ran the ``lon`` benchmark's 600-step problem in 26.3 s against 31.7-35.3 s at XLA's
+    default (compilation 20 s against 27-31 s) with the same result, its compiled steps about
+    2x slower. Raise it (``None``) for runs of thousands of steps.
     """
 
     optimizer: str = "adam"
@@ -91,7 +91,7 @@ class SolverConfig:
         if self.jacobian not in ("forward", "reverse"):
             raise ValueError(f"jacobian must be 'forward' or 'reverse', got {self.jacobian!r}")
         level = self.xla_optimization_level
-        if level is not None and (isinstance(level, bool) or level not in (0, 1, 2, 3)):
+        if level is not None and (type(level) is not int or level not in (0, 1, 2, 3)):
             raise ValueError(f"xla_optimization_level must be None or 0..3, got {level!r}")
 
     def compiler_options(self) -> dict | None:

@@ -487,3 +487,13 @@ def test_cli_optimise_writes_results(tmp_path, capsys):
     assert data["feasible"] is True
     assert jaxheli.Helicopter.from_toml(out_dir / "helicopter.toml").name == "generic_hingeless"
     assert (out_dir / "checkpoint.npz").exists()
+
+
+def test_solver_config_xla_level_is_checked_and_passed_to_xla():
+    from optim.solver import SolverConfig
+
+    assert SolverConfig().compiler_options() == {"xla_backend_optimization_level": 0}
+    assert SolverConfig(xla_optimization_level=None).compiler_options() is None
+    for bad in (2.0, True, 5, "0"):
+        with pytest.raises(ValueError, match="xla_optimization_level"):
+            SolverConfig(xla_optimization_level=bad)
