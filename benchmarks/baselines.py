@@ -27,13 +27,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
+
+from benchmarks.sweep import peak_rss_bytes
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "baselines.json"
 PRESET = "bo105"
@@ -52,10 +53,6 @@ def _loadavg():
         return [round(x, 2) for x in os.getloadavg()]
     except OSError:  # pragma: no cover
         return None
-
-
-def _maxrss_bytes() -> int:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: KiB
 
 
 def _best(fn, repeats: int = 3, min_s: float = 0.5, max_repeats: int = 20) -> float:
@@ -252,7 +249,7 @@ def library_batches(heli, sizes, repeats: int = 3, fn=_lon_pipeline, keep=None) 
                 "temp_bytes": int(getattr(mem, "temp_size_in_bytes", 0) or 0),
                 "temp_bytes_per_point": int(getattr(mem, "temp_size_in_bytes", 0) or 0) // n,
                 "finite_fraction": float(np.mean(np.all(np.isfinite(np.asarray(out)), -1))),
-                "peak_rss_bytes_so_far": _maxrss_bytes(),
+                "peak_rss_bytes_so_far": peak_rss_bytes(),
             }
         )
         print(
@@ -285,7 +282,7 @@ def library_sweep(heli, n: int) -> dict:
         "points_per_s": n / run,
         "chunk_size": res.info.get("chunk_size"),
         "invalid_points": int(np.sum(~res.valid)),
-        "peak_rss_bytes_so_far": _maxrss_bytes(),
+        "peak_rss_bytes_so_far": peak_rss_bytes(),
     }
     print(f"  library sweep {n:>10,}: {n / run:>10,.0f} points/s", file=sys.stderr, flush=True)
     return row
@@ -518,7 +515,7 @@ def run(quick: bool = False, big: bool = False) -> dict:
         "targets": {"vs_numpy_loop": 1000, "vs_numpy_vectorised": 5, "grad_over_forward_max": 4},
     }
     res["flattening"] = flattening(res["library"])
-    res["peak_rss_bytes"] = _maxrss_bytes()
+    res["peak_rss_bytes"] = peak_rss_bytes()
     res["load_average_end"] = _loadavg()
     res["wall_s"] = time.perf_counter() - t_start
     return res

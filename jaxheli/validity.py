@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxheli.trim import TRIM_TOLERANCE_F32, trim_tolerance  # noqa: F401 (re-exported)
+from jaxheli.trim import trim_tolerance
 
 #: Reason bits, in the order they are reported.
 TRIM_FAILED = 1
