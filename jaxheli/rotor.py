@@ -40,6 +40,9 @@ from jaxheli.helicopter import Rotor
 from jaxheli.solvers import inverse3, matvec3, newton
 
 INFLOW_ITERATIONS = 8
+#: Typical magnitude of the momentum residual's terms (thrust-coefficient units), which sets
+#: the inflow solve's stopping threshold (:func:`jaxheli.solvers.polish_threshold`).
+INFLOW_RESIDUAL_SCALE = 0.01
 
 
 class RotorLoads(NamedTuple):
@@ -115,7 +118,13 @@ def solve_inflow(c0, c1, mu2, mu_z):
     (down +) over the tip speed. Differentiated by the implicit-function theorem.
     """
     guess = jnp.sqrt(jnp.abs(c0) / 2.0 + 1e-8) + jnp.abs(mu_z)
-    x, _ = newton(_momentum_residual, jnp.atleast_1d(guess), (c0, c1, mu2, mu_z), INFLOW_ITERATIONS)
+    x, _ = newton(
+        _momentum_residual,
+        jnp.atleast_1d(guess),
+        (c0, c1, mu2, mu_z),
+        INFLOW_ITERATIONS,
+        INFLOW_RESIDUAL_SCALE,
+    )
     return x[0]
 
 

@@ -1,8 +1,10 @@
 """Fixed-iteration Newton solves differentiated by the implicit-function theorem.
 
-The solution ``x*(params)`` of ``residual(x, params) = 0`` is computed by a fixed number of
-Newton steps (so it runs under ``jit``/``vmap`` with no data-dependent control flow) and its
-derivative is defined by the implicit-function theorem,
+The solution ``x*(params)`` of ``residual(x, params) = 0`` is computed by Newton steps, at
+most a fixed number, each point stopping on its own once converged (a ``while_loop``, so it
+runs under ``jit``/``vmap``; under ``vmap`` a converged point is held while the others go on,
+so a point's result does not depend on the batch it is in), and its derivative is defined by
+the implicit-function theorem,
 ``dx* = -(dr/dx)^-1 (dr/dparams . dparams)``, never by differentiating the iterations.
 The rule is itself differentiable, so second derivatives (gradients of stability derivatives
 with respect to design parameters) are exact too.
@@ -10,6 +12,7 @@ with respect to design parameters) are exact too.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from functools import partial
 
@@ -92,24 +95,44 @@ def value_and_jacobian(residual: Callable, x: jax.Array, params) -> tuple[jax.Ar
     return r, J
 
 
-@partial(jax.custom_jvp, nondiff_argnums=(0, 3))
-def newton_solve(residual: Callable, x0: jax.Array, params, iterations: int) -> jax.Array:
-    """The solution ``x`` of ``residual(x, params) = 0`` by ``iterations`` Newton steps from
-    ``x0``, differentiated by the implicit-function theorem; see :func:`newton`."""
+def polish_threshold(dtype, scale: float = 1.0) -> float:
+    """Residual below which one more Newton step reaches the rounding floor: ``sqrt(eps)``
+    times the residual's typical magnitude ``scale`` (a step from ``r`` lands near
+    ``C r^2``)."""
+    return math.sqrt(float(jnp.finfo(dtype).eps)) * scale
+
+
+@partial(jax.custom_jvp, nondiff_argnums=(0, 3, 4))
+def newton_solve(
+    residual: Callable, x0: jax.Array, params, iterations: int, scale: float = 1.0
+) -> jax.Array:
+    """The solution ``x`` of ``residual(x, params) = 0`` by at most ``iterations`` Newton steps
+    from ``x0``, differentiated by the implicit-function theorem; see :func:`newton`.
+
+    A point stops after the step taken from a residual ``max|r| <= polish_threshold(dtype,
+    scale)``: that step lands at the rounding floor, further ones change nothing but rounding.
+    """
     x0 = jax.lax.stop_gradient(x0)
+    tol = polish_threshold(x0.dtype, scale)
 
-    def step(_, x):
+    def cond(state):
+        i, _, done = state
+        return (i < iterations) & ~done
+
+    def step(state):
+        i, x, _ = state
         r, J = value_and_jacobian(residual, x, params)
-        return x - solve_small(J, r)
+        return i + 1, x - solve_small(J, r), jnp.max(jnp.abs(r)) <= tol
 
-    return jax.lax.fori_loop(0, iterations, step, x0)
+    _, x, _ = jax.lax.while_loop(cond, step, (0, x0, jnp.array(False)))
+    return x
 
 
 @newton_solve.defjvp
-def _newton_solve_jvp(residual, iterations, primals, tangents):
+def _newton_solve_jvp(residual, iterations, scale, primals, tangents):
     x0, params = primals
     _, dparams = tangents
-    x = newton_solve(residual, x0, params, iterations)
+    x = newton_solve(residual, x0, params, iterations, scale)
     _, dr = jax.jvp(lambda p: residual(x, p), (params,), (dparams,))
     J = jax.jacfwd(residual)(x, params)
     dx = -solve_small(J, dr)
@@ -117,7 +140,7 @@ def _newton_solve_jvp(residual, iterations, primals, tangents):
 
 
 def newton(
-    residual: Callable, x0: jax.Array, params, iterations: int
+    residual: Callable, x0: jax.Array, params, iterations: int, scale: float = 1.0
 ) -> tuple[jax.Array, jax.Array]:
     """Solve ``residual(x, params) = 0`` from ``x0``; return ``(x, |residual|_inf)``.
 
@@ -126,6 +149,6 @@ def newton(
     ``x`` is differentiable (implicit function, to any order); the residual norm is not
     (its derivative is zero).
     """
-    x = newton_solve(residual, x0, params, iterations)
+    x = newton_solve(residual, x0, params, iterations, scale)
     x_, params_ = jax.lax.stop_gradient((x, params))
     return x, jnp.max(jnp.abs(residual(x_, params_)))

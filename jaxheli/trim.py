@@ -9,8 +9,8 @@ side force and rolling moment; the rotation direction sets their signs.
 
 Longitudinal trim (``lateral=False``, Bramwell's symmetric-flight split): ``theta0, B1,
 alpha`` only, with ``A1 = theta_t = phi = 0`` and the yaw, roll and side-force balance left
-open. Solved by a fixed number of Newton steps and differentiated by
-the implicit-function theorem (:mod:`jaxheli.solvers`).
+open. Solved by Newton steps (at most ``TRIM_ITERATIONS``, each point stopping once
+converged) and differentiated by the implicit-function theorem (:mod:`jaxheli.solvers`).
 """
 
 from __future__ import annotations
