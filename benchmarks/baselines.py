@@ -8,8 +8,10 @@ Baselines (plain NumPy, no JAX: :mod:`benchmarks.numpy_model`, the same physics 
 * **vectorised NumPy**: the same code on arrays of points (batched Newton, batched
   ``numpy.linalg.solve`` / ``eigvals`` on the stack).
 
-The library: ``jax.jit(jax.vmap(roots(longitudinal(heli, flight).A)))`` over a batch of
-flights (public API only), and :func:`jaxheli.sweep` for 10^6 points and more. Before any
+The library: ``jax.jit(jax.vmap(roots(longitudinal(heli, flight).A, method="closed")))`` over
+a batch of flights (public API only; the 4x4 closed-form eigenvalue backend, as the sweeps'
+ready-made functions use; the default LAPACK backend is timed beside it at one batch size),
+and :func:`jaxheli.sweep` for 10^6 points and more. Before any
 timing, the NumPy baseline is checked against the library at a few points (trim and A,
 relative difference printed) so that both provably compute the same thing.
 
@@ -45,6 +47,8 @@ GRADIENT_SPEEDS_KT = (0, 20, 40, 60, 80, 100, 120, 140)
 SCALING = (100, 1_000, 10_000, 100_000)  # direct jit(vmap); 10^6+ through jaxheli.sweep
 SWEEP_SIZES = (1_000_000,)
 BIG_SWEEP_SIZES = (10_000_000,)
+#: Eigenvalue backend of the longitudinal (4x4) pipeline; also timed: "lapack", the default.
+ROOTS_METHOD = "closed"
 SWEEP_CHUNK = 16_384  # points per compiled chunk of jaxheli.sweep (about 110 MB of temporaries)
 
 
@@ -80,10 +84,14 @@ def _flights(v):
     return jaxheli.Flight(speed=v, climb_angle=jnp.zeros_like(v), density=jnp.full_like(v, 1.225))
 
 
-def _lon_pipeline(heli, flight):
+def _lon_pipeline(heli, flight, method: str = ROOTS_METHOD):
     import jaxheli
 
-    return jaxheli.roots(jaxheli.longitudinal(heli, flight).A)
+    return jaxheli.roots(jaxheli.longitudinal(heli, flight).A, method=method)
+
+
+def _lon_pipeline_lapack(heli, flight):
+    return _lon_pipeline(heli, flight, "lapack")
 
 
 def _coupled_pipeline(heli, flight):
@@ -319,7 +327,7 @@ def gradient_benchmark(repeats: int = 5, full: bool = True) -> dict:
 
     def objective(theta):
         h = jaxheli.with_params(heli, dict(zip(names, theta, strict=True)))
-        lam = jax.vmap(lambda f: jaxheli.roots(jaxheli.longitudinal(h, f).A))(fl)
+        lam = jax.vmap(lambda f: jaxheli.roots(jaxheli.longitudinal(h, f).A, ROOTS_METHOD))(fl)
         return jnp.sum(objectives.smooth_spectral_abscissa(lam))
 
     fwd = jax.jit(objective)
@@ -466,6 +474,7 @@ def run(quick: bool = False, big: bool = False) -> dict:
             res["library"].append(library_sweep(heli, n))
     if not quick:
         res["library_one_point_per_call"] = library_one_by_one(heli, 200)
+        res["library_lapack_roots"] = library_batches(heli, (10_000,), fn=_lon_pipeline_lapack)
     print("coupled ...", file=sys.stderr, flush=True)
     res["coupled"] = [] if quick else library_batches(heli, (10_000,), fn=_coupled_pipeline)
     if not quick:
@@ -551,7 +560,8 @@ def format_results(res: dict) -> str:
         f"{a['A_vectorised_max_rel_diff']:.1e} (vectorised) relative -> "
         f"{'OK' if res['agreement']['passed'] else 'MISMATCH'}",
         "",
-        f"{'longitudinal, end to end':<44} {'us/point':>10} {'points/s':>12} {'library x':>10}",
+        f"{'longitudinal, end to end (' + ROOTS_METHOD + ' roots)':<44} {'us/point':>10} "
+        f"{'points/s':>12} {'library x':>10}",
     ]
     lib = r["library_best_us_per_point"]
 
@@ -571,6 +581,8 @@ def format_results(res: dict) -> str:
     for q in res["library"]:
         via = " (jaxheli.sweep)" if q.get("via") else ""
         row(f"library jit(vmap), batch {q['batch']:,}{via}", q["us_per_point"])
+    for q in res.get("library_lapack_roots", []):
+        row(f"  the same, LAPACK roots, batch {q['batch']:,}", q["us_per_point"])
     if res["coupled"]:
         c = res["coupled"][0]
         ca = res["coupled_agreement"]

@@ -1,6 +1,6 @@
 """Throughput of the whole pipeline: trim + derivatives + roots of A over a batch of flights.
 
-The pipeline ``f(heli, flight) = roots(longitudinal(heli, flight).A)`` is compiled as
+The pipeline ``f(heli, flight) = roots(longitudinal(heli, flight).A, "closed")`` is compiled as
 ``jax.jit(jax.vmap(f, in_axes=(None, 0)))`` and run on a batch of flight conditions (a
 :class:`jaxheli.Flight` whose leaves are arrays). Measured, in float64 on the CPU by default:
 
@@ -22,6 +22,7 @@ import platform
 import sys
 import time
 from datetime import UTC, datetime
+from functools import partial
 from pathlib import Path
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "pipeline.json"
@@ -29,6 +30,8 @@ BATCH_SIZES = (1_000, 10_000, 100_000)
 QUICK_BATCH_SIZES = (256,)
 #: Speeds of the batch (m/s): rearward flight to fast cruise, where the presets trim.
 SPEED_RANGE = (-10.0, 80.0)
+#: Eigenvalue backend of the 4x4 pipeline (benchmarks.baselines also times LAPACK beside it).
+ROOTS_METHOD = "closed"
 
 
 def machine_info() -> dict:
@@ -80,7 +83,7 @@ def flights(n: int):
 def _pipeline(heli, flight):
     import jaxheli
 
-    return jaxheli.roots(jaxheli.longitudinal(heli, flight).A)
+    return jaxheli.roots(jaxheli.longitudinal(heli, flight).A, method=ROOTS_METHOD)
 
 
 def _block(tree):
@@ -131,11 +134,13 @@ def run(batch_sizes=BATCH_SIZES, breakdown_batch=10_000, repeats=3, preset="bo10
     heli = jaxheli.presets.load(preset)
     in_axes = (None, 0)
     full = jax.jit(jax.vmap(_pipeline, in_axes=in_axes))
-    trim_ok = jax.jit(jax.vmap(lambda h, f: jaxheli.trim(h, f).converged, in_axes=in_axes))
+    trim_ok = jax.jit(
+        jax.vmap(lambda h, f: jaxheli.trim(h, f, lateral=False).converged, in_axes=in_axes)
+    )
 
     results: dict = {
         "benchmark": "pipeline",
-        "description": "roots(longitudinal(heli, flight).A) under jit(vmap) over flights",
+        "description": f"roots(longitudinal(heli, flight).A, {ROOTS_METHOD!r}) under jit(vmap)",
         "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": machine_info(),
         "dtype": "float64" if jax.config.jax_enable_x64 else "float32",
@@ -172,15 +177,18 @@ def run(batch_sizes=BATCH_SIZES, breakdown_batch=10_000, repeats=3, preset="bo10
     if breakdown_batch:
         n = breakdown_batch
         fl = flights(n)
-        trim_f = jax.jit(jax.vmap(jaxheli.trim, in_axes=in_axes))
+        # the trim longitudinal() linearises about: Bramwell's symmetric-flight split
+        trim_f = jax.jit(jax.vmap(partial(jaxheli.trim, lateral=False), in_axes=in_axes))
         deriv_f = jax.jit(jax.vmap(jaxheli.derivatives, in_axes=(None, 0, 0)))
-        roots_f = jax.jit(jax.vmap(lambda d, f: jaxheli.roots(longitudinal_matrices(d, f)[0])))
+        roots_f = jax.jit(
+            jax.vmap(lambda d, f: jaxheli.roots(longitudinal_matrices(d, f)[0], ROOTS_METHOD))
+        )
         c_trim, s_trim, trims = compile_timed(trim_f, heli, fl)
         c_der, s_der, ders = compile_timed(deriv_f, heli, fl, trims)
         c_roots, s_roots, _ = compile_timed(roots_f, ders, fl)
         rows = []
         for name, compiled, args, stages in (
-            ("trim", c_trim, (heli, fl), s_trim),
+            ("trim (longitudinal)", c_trim, (heli, fl), s_trim),
             ("derivatives (given trim)", c_der, (heli, fl, trims), s_der),
             ("A + roots (given derivatives)", c_roots, (ders, fl), s_roots),
         ):

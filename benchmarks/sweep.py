@@ -2,10 +2,10 @@
 
 Each configuration runs in a fresh Python process (so that its peak RSS is its own, and so that
 ``XLA_FLAGS=--xla_force_host_platform_device_count=4`` can be set before JAX starts): a grid of
-speed x hub stiffness of ``generic_hingeless``, ``fn = roots(longitudinal(heli, flight).A)``
-plus the trim's ``converged`` flag (trim + derivatives + roots per point), chunked from the
-default 1 GiB memory budget, float64. Reported per configuration: compile time, run time (all
-chunks, compile excluded), points per second, chunk size and count, the process's peak RSS
+speed x hub stiffness of ``generic_hingeless``, ``fn = roots(longitudinal(heli, flight).A,
+"closed")`` plus the trim's ``converged`` flag (trim + derivatives + roots per point), chunked
+from the default 1 GiB memory budget, float64. Reported per configuration: compile time, run
+time (all chunks, compile excluded), points per second, chunk size and count, the process's peak RSS
 (``VmHWM`` of ``/proc/self/status``: interpreter, JAX, the XLA compiler and the sweep together;
 not ``ru_maxrss``, which on Linux keeps the parent's peak across fork and exec), the sweep's own
 estimate of its memory (results + chunks in flight) and the machine's load average before and
@@ -45,7 +45,7 @@ def longitudinal_roots_only(heli, flight):
     import jaxheli
 
     m = jaxheli.longitudinal(heli, flight)
-    return {"roots": jaxheli.roots(m.A), "converged": m.trim.converged}
+    return {"roots": jaxheli.roots(m.A, method="closed"), "converged": m.trim.converged}
 
 
 def grid(n: int):
@@ -215,7 +215,7 @@ def main(quick: bool = False, out: str | Path | None = DEFAULT_OUT, sizes=None) 
         "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": machine(),
         "helicopter": PRESET,
-        "function": "roots(longitudinal(heli, flight).A) + trim.converged",
+        "function": "roots(longitudinal(heli, flight).A, 'closed') + trim.converged",
         "grid": "rotor.hub_stiffness x speed",
         "runs": [],
         "comparisons": [],

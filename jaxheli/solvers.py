@@ -95,11 +95,16 @@ def value_and_jacobian(residual: Callable, x: jax.Array, params) -> tuple[jax.Ar
     return r, J
 
 
+#: Residual, relative to its typical magnitude, that :func:`newton_solve` aims for (or the
+#: rounding floor, ``eps``, where that is coarser: float32).
+RELATIVE_ACCURACY = 1e-12
+
+
 def polish_threshold(dtype, scale: float = 1.0) -> float:
-    """Residual below which one more Newton step reaches the rounding floor: ``sqrt(eps)``
-    times the residual's typical magnitude ``scale`` (a step from ``r`` lands near
-    ``C r^2``)."""
-    return math.sqrt(float(jnp.finfo(dtype).eps)) * scale
+    """Residual from which one more Newton step reaches the target accuracy: the square root
+    of ``max(RELATIVE_ACCURACY, eps) * scale**2`` (a step from ``r`` lands near ``C r^2``),
+    ``scale`` the residual's typical magnitude."""
+    return math.sqrt(max(RELATIVE_ACCURACY, float(jnp.finfo(dtype).eps))) * scale
 
 
 @partial(jax.custom_jvp, nondiff_argnums=(0, 3, 4))
@@ -110,7 +115,8 @@ def newton_solve(
     from ``x0``, differentiated by the implicit-function theorem; see :func:`newton`.
 
     A point stops after the step taken from a residual ``max|r| <= polish_threshold(dtype,
-    scale)``: that step lands at the rounding floor, further ones change nothing but rounding.
+    scale)``: that step lands near ``RELATIVE_ACCURACY * scale`` (float64; float32 at its
+    rounding floor), and further steps would only refine the solution below that.
     """
     x0 = jax.lax.stop_gradient(x0)
     tol = polish_threshold(x0.dtype, scale)

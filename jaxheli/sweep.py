@@ -98,17 +98,30 @@ _DERIVED_RANGES = {
 
 
 # ------------------------------------------------------------------------------- ready-made fns
+#: Eigenvalue backend of the ready-made functions below: their matrices are 4x4, where the
+#: closed form is about 8x faster than LAPACK at about 1e-12 ||A||_F (module
+#: :mod:`jaxheli.roots`), far inside the model's own accuracy.
+READY_MADE_ROOTS_METHOD = "closed"
+
+
+def _roots_and_nondimensional(m) -> dict:
+    from jaxheli.roots import roots
+
+    lam = roots(m.A, method=READY_MADE_ROOTS_METHOD)
+    # Bramwell's A_hat is t_hat D A D^-1 (D scales the states), so its roots are t_hat times
+    # those of A, in the same order: no second eigenvalue solve.
+    return {"roots": lam, "roots_hat": lam * m.t_hat}
+
+
 def longitudinal_roots(heli: Helicopter, flight: Flight) -> dict:
     """Roots of the longitudinal model: ``roots`` (of ``A``, 1/s), ``roots_hat`` (of Bramwell's
     ``A_hat``, per unit of ``tau = t/t_hat``), ``t_hat`` (s), ``A`` (4x4, states u, w, q,
     theta), ``B`` (4x2, inputs B1, theta0, per rad) and the trim's ``converged``."""
-    from jaxheli.roots import roots
     from jaxheli.statespace import longitudinal
 
     m = longitudinal(heli, flight)
     return {
-        "roots": roots(m.A),
-        "roots_hat": roots(m.A_hat),
+        **_roots_and_nondimensional(m),
         "t_hat": m.t_hat,
         "A": m.A,
         "B": m.B,
@@ -119,13 +132,11 @@ def longitudinal_roots(heli: Helicopter, flight: Flight) -> dict:
 def lateral_roots(heli: Helicopter, flight: Flight) -> dict:
     """Roots of the lateral model without heading (as :func:`longitudinal_roots`; ``A`` 4x4,
     states v, p, r, phi; ``B`` 4x2, inputs A1, theta_t)."""
-    from jaxheli.roots import roots
     from jaxheli.statespace import lateral
 
     m = lateral(heli, flight, heading=False)
     return {
-        "roots": roots(m.A),
-        "roots_hat": roots(m.A_hat),
+        **_roots_and_nondimensional(m),
         "t_hat": m.t_hat,
         "A": m.A,
         "B": m.B,

@@ -3,6 +3,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from jaxheli.solvers import newton, newton_solve, polish_threshold
 
@@ -19,10 +20,10 @@ def test_solver_stops_once_converged_and_counts_its_evaluations():
         return _sqrt_residual(x, c)
 
     x = jax.jit(lambda c: newton_solve(residual, jnp.array([1.0]), c, 50))(2.0)
-    np.testing.assert_allclose(x[0], np.sqrt(2.0), rtol=2e-16)
-    # Newton from 1 reaches sqrt(2) to rounding in 5 steps; with the early stop the cap of
-    # 50 is never reached.
-    assert 4 <= len(calls) <= 7, len(calls)
+    np.testing.assert_allclose(x[0], np.sqrt(2.0), rtol=1e-12)
+    # Newton from 1 reaches sqrt(2) to 1e-12 in 4 steps (residuals 1, 0.25, 6e-3, 4e-6,
+    # 5e-11); with the early stop the cap of 50 is never reached.
+    assert 3 <= len(calls) <= 6, len(calls)
 
 
 def test_a_batched_point_gets_the_numbers_it_gets_alone():
@@ -34,7 +35,7 @@ def test_a_batched_point_gets_the_numbers_it_gets_alone():
     batched = jax.jit(jax.vmap(lambda x0, c: newton_solve(_sqrt_residual, x0, c, 40)))(x0, cs)
     for i in range(3):
         assert np.array_equal(np.asarray(batched[i]), np.asarray(solve(x0[i], cs[i]))), i
-    np.testing.assert_allclose(batched[:, 0], np.sqrt(cs), rtol=2e-16)
+    np.testing.assert_allclose(batched[:, 0], np.sqrt(cs), rtol=1e-12)
 
 
 def test_cap_is_respected_and_residual_reported():
@@ -54,7 +55,8 @@ def test_implicit_derivative_against_central_differences():
     np.testing.assert_allclose(jax.grad(jax.grad(f))(c), -0.25 * c**-1.5, rtol=1e-12)
 
 
-def test_polish_threshold_is_sqrt_eps_times_scale():
-    assert polish_threshold(jnp.float64) == np.sqrt(np.finfo(np.float64).eps)
+def test_polish_threshold_is_the_square_root_of_the_target_accuracy():
+    # float64: one step from 1e-6 lands near 1e-12; float32: the rounding floor, eps
+    assert polish_threshold(jnp.float64) == pytest.approx(1e-6, rel=1e-12)
     expected = np.sqrt(float(np.finfo(np.float32).eps)) * 0.01
     np.testing.assert_allclose(polish_threshold(jnp.float32, 0.01), expected, rtol=1e-12)

@@ -400,11 +400,17 @@ def test_longitudinal_sweep_matches_the_model_point_by_point(longitudinal_grid):
                 "tailplane.volume_ratio": res.coords["tailplane.volume_ratio"][idx[1]],
             },
         )
-        out = one(h, jaxheli.Flight(speed=res.coords["speed"][idx[2]]))
+        flight = jaxheli.Flight(speed=res.coords["speed"][idx[2]])
+        out = one(h, flight)
         for key in ("roots", "roots_hat"):
             np.testing.assert_allclose(res[key][idx], np.asarray(out[key]), rtol=1e-10, atol=1e-12)
         assert res["t_hat"][idx] == pytest.approx(float(out["t_hat"]), rel=1e-13)
-    # the non-dimensional roots are t_hat times the dimensional ones
-    np.testing.assert_allclose(
-        res["roots_hat"], res["roots"] * res["t_hat"][..., None], rtol=1e-8, atol=1e-10
-    )
+        # roots_hat are the eigenvalues of Bramwell's A_hat, in the order of roots
+        lam_hat = np.linalg.eigvals(np.asarray(jaxheli.longitudinal(h, flight).A_hat))
+        for lam in res["roots_hat"][idx]:
+            assert np.min(np.abs(lam_hat - lam)) <= 1e-9 * np.max(np.abs(lam_hat)), (idx, lam)
+        # ... and the roots those of A, least stable first
+        lam_A = np.linalg.eigvals(np.asarray(out["A"]))
+        for lam in res["roots"][idx]:
+            assert np.min(np.abs(lam_A - lam)) <= 1e-9 * np.max(np.abs(lam_A)), (idx, lam)
+        assert np.all(np.diff(res["roots"][idx].real) <= 0.0)
