@@ -42,6 +42,7 @@ DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "baselines.json"
 PRESET = "bo105"
 SPEED_RANGE = (-10.0, 80.0)  # m/s, as benchmarks.pipeline
 AGREEMENT_SPEEDS = (0.0, 30.0, 75.0)  # m/s
+FLOP_SPEEDS = (0.0, 20.0, 40.0, 60.0, 80.0)  # m/s, the points whose work is counted one by one
 GRADIENT_PRESET = "generic_hingeless"
 GRADIENT_SPEEDS_KT = (0, 20, 40, 60, 80, 100, 120, 140)
 SCALING = (100, 1_000, 10_000, 100_000)  # direct jit(vmap); 10^6+ through jaxheli.sweep
@@ -399,30 +400,39 @@ def gradient_benchmark(repeats: int = 5, full: bool = True) -> dict:
 
 # ----------------------------------------------------------------------------- flops
 def flop_benchmark(heli, us_per_point: float, compiled, n: int, peak_n: int = 2048) -> dict:
-    """Operations per point (jaxpr count, XLA's count of ``compiled``, the pipeline compiled
-    for a batch of ``n``) against the measured peak."""
+    """Operations per point against the measured peak: executed from the jaxpr one point at a
+    time at :data:`FLOP_SPEEDS` (the work a point needs; its Newton solves run as many
+    iterations as that point takes) and on the batch of ``n`` (what the batch executes, each
+    loop as long as its slowest point), and XLA's count of ``compiled`` (the pipeline
+    compiled for that batch)."""
     import jax
 
+    import jaxheli
     from benchmarks import flops
 
-    fl = _flights(speeds(n))
-    counts = flops.jaxpr_flops(jax.vmap(_lon_pipeline, in_axes=(None, 0)), heli, fl)
+    pipeline = jax.vmap(_lon_pipeline, in_axes=(None, 0))
+    singles = [flops.jaxpr_flops(pipeline, heli, _flights(np.array([v]))) for v in FLOP_SPEEDS]
+    counts = {k: float(np.mean([c[k] for c in singles])) for k in singles[0]}
+    batch = flops.jaxpr_flops(pipeline, heli, _flights(speeds(n)))
     xla = flops.xla_flops(compiled)
     # one evaluation of the force model alone (what finite differences repeat)
-    import jaxheli
-
     loads = jax.vmap(
         lambda f: jaxheli.wind_loads(heli, f, 0.05, jax.numpy.array([0.15, 0.0, 0.02, 0.1]))[:2]
     )
-    c_loads = flops.jaxpr_flops(loads, fl)
+    c_loads = flops.jaxpr_flops(loads, _flights(np.array([FLOP_SPEEDS[0]])))
     peak = flops.measured_peak(peak_n)
-    per_point = {k: v / n for k, v in counts.items() if k != "while_loops"}
+    per_point = counts
     limit_us = per_point["total"] / peak["peak_flop_per_s"] * 1e6
     return {
+        "speeds_counted_m_s": list(FLOP_SPEEDS),
         "batch_counted": n,
         "jaxpr_flops_per_point": per_point,
+        # per point, but the loop-body executions of the whole batch
+        "jaxpr_flops_per_point_executed_in_batch": {
+            k: v if k == "while_trips" else v / n for k, v in batch.items()
+        },
         "xla_cost_analysis_flops_per_point": None if xla is None else xla / n,
-        "wind_loads_flops_per_evaluation": c_loads["total"] / n,
+        "wind_loads_flops_per_evaluation": c_loads["total"],
         "pipeline_in_wind_loads_evaluations": counts["total"] / c_loads["total"],
         "peak": peak,
         "limit_us_per_point": limit_us,
@@ -637,8 +647,10 @@ def format_results(res: dict) -> str:
     pp = f["jaxpr_flops_per_point"]
     lines += [
         "",
-        f"work per point: {pp['total']:,.0f} flops by the jaxpr count ({pp['transcendental']:,.0f}"
-        f" transcendental, {pp['eig_estimate']:,.0f} eig estimate; "
+        f"work per point: {pp['total']:,.0f} flops executed (jaxpr, one point at a time; "
+        f"{f['jaxpr_flops_per_point_executed_in_batch']['total']:,.0f} in a batch of "
+        f"{f['batch_counted']:,}), {pp['transcendental']:,.0f} transcendental, "
+        f"{pp['eig_estimate']:,.0f} eig estimate; "
         f"{f['pipeline_in_wind_loads_evaluations']:.0f} force-model evaluations' worth), "
         f"XLA cost analysis {f['xla_cost_analysis_flops_per_point'] or 0:,.0f}",
         f"measured peak (float64 matmul {f['peak']['n']}): "

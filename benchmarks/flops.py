@@ -2,11 +2,13 @@
 
 Two counts of the operations one evaluation needs:
 
-* :func:`jaxpr_flops` walks the program's jaxpr (after ``vmap`` over a batch of 1) and counts
-  one operation per element of every arithmetic primitive (``add``, ``mul``, ``div``,
-  ``sqrt``...; ``2 m n k`` for a ``dot_general``; the input size for reductions), multiplying
-  the bodies of ``scan`` loops (the fixed-iteration Newton solves of the trim and the inflow)
-  by their trip count. Integer work (loop counters, indices), comparisons, selects, copies
+* :func:`jaxpr_flops` executes the program's jaxpr primitive by primitive and counts one
+  operation per element of every arithmetic primitive it runs (``add``, ``mul``, ``div``,
+  ``sqrt``...; ``2 m n k`` for a ``dot_general``; the input size for reductions); loops run
+  with the actual values, so the Newton solves of the trim and the inflow, which stop per
+  point once converged, count as many iterations as they take (run on one point at a time,
+  the work that point needs; on a batch, what the batch executes, each loop as long as its
+  slowest point). Integer work (loop counters, indices), comparisons, selects, copies
   and reshapes are not counted. A transcendental (``sin``, ``exp``...) counts as one
   operation here although it costs 10-40 on the CPU: :func:`jaxpr_flops` returns them
   separately. Multiplications by structural zeros (the model writes ``0.0 * x`` to broadcast,
@@ -56,54 +58,108 @@ def _inexact(aval) -> bool:
     return dt is not None and np.issubdtype(dt, np.inexact)
 
 
-def _walk(jaxpr, counts: dict, mult: int) -> None:
+def _count(eqn, counts: dict, mult: int = 1) -> None:
+    name = eqn.primitive.name
+    out = sum(_size(v.aval) for v in eqn.outvars)
+    if not any(_inexact(v.aval) for v in eqn.outvars):
+        return  # integer and boolean work (loop counters, indices) is not floating point
+    if name in ARITHMETIC:
+        counts["arithmetic"] += mult * out
+    elif name in TRANSCENDENTAL:
+        counts["transcendental"] += mult * out
+    elif name in REDUCTIONS:
+        counts["arithmetic"] += mult * sum(_size(v.aval) for v in eqn.invars)
+    elif name == "dot_general":
+        (lc, _), _ = eqn.params["dimension_numbers"]
+        k = 1
+        for d in lc:
+            k *= int(eqn.invars[0].aval.shape[d])
+        counts["arithmetic"] += mult * 2 * out * k
+    elif name in ("eig", "eigh", "lu", "qr", "svd", "triangular_solve", "cholesky"):
+        counts["linalg_calls"] += mult
+        if name == "eig":
+            n = int(eqn.invars[0].aval.shape[-1])
+            batch = _size(eqn.invars[0].aval) // (n * n)
+            counts["eig_estimate"] += mult * batch * EIG_FLOPS_PER_N3 * n**3
+
+
+def _static(jaxpr, counts: dict, mult: int) -> None:
+    """Count ``jaxpr``'s primitives ``mult`` times without running it (a ``scan`` body; any
+    loop inside it counted by its own length, a ``while`` once)."""
     for eqn in jaxpr.eqns:
-        name = eqn.primitive.name
-        params = eqn.params
-        out = sum(_size(v.aval) for v in eqn.outvars)
-        if not any(_inexact(v.aval) for v in eqn.outvars) and name not in ("scan", "while"):
-            pass  # integer and boolean work (loop counters, indices) is not floating point
-        elif name in ARITHMETIC:
-            counts["arithmetic"] += mult * out
-        elif name in TRANSCENDENTAL:
-            counts["transcendental"] += mult * out
-        elif name in REDUCTIONS:
-            counts["arithmetic"] += mult * sum(_size(v.aval) for v in eqn.invars)
-        elif name == "dot_general":
-            (lc, _), _ = params["dimension_numbers"]
-            k = 1
-            for d in lc:
-                k *= int(eqn.invars[0].aval.shape[d])
-            counts["arithmetic"] += mult * 2 * out * k
-        elif name in ("eig", "eigh", "lu", "qr", "svd", "triangular_solve", "cholesky"):
-            counts["linalg_calls"] += mult
-            if name == "eig":
-                n = int(eqn.invars[0].aval.shape[-1])
-                batch = _size(eqn.invars[0].aval) // (n * n)
-                counts["eig_estimate"] += mult * batch * EIG_FLOPS_PER_N3 * n**3
-        sub_mult = mult
-        if name == "scan":
-            sub_mult = mult * int(params["length"])
-        elif name == "while":
-            counts["while_loops"] += mult  # trip count unknown: body counted once
-        for key in ("jaxpr", "call_jaxpr", "body_jaxpr", "fun_jaxpr"):
-            sub = params.get(key)
-            if sub is not None:
-                _walk(getattr(sub, "jaxpr", sub), counts, sub_mult)
-        if name == "cond":
-            # the costliest branch
-            best = None
-            for br in params["branches"]:
-                c = {k: 0 for k in counts}
-                _walk(br.jaxpr, c, sub_mult)
-                if best is None or c["arithmetic"] > best["arithmetic"]:
-                    best = c
-            for k in counts:
-                counts[k] += best[k] if best else 0
+        sub_mult = mult * int(eqn.params["length"]) if eqn.primitive.name == "scan" else mult
+        subs = [eqn.params.get(k) for k in ("jaxpr", "call_jaxpr", "body_jaxpr", "fun_jaxpr")]
+        subs = [getattr(j, "jaxpr", j) for j in subs if j is not None]
+        if eqn.primitive.name == "cond":
+            subs.append(eqn.params["branches"][-1].jaxpr)
+        if not subs:
+            _count(eqn, counts, mult)
+        for j in subs:
+            _static(j, counts, sub_mult)
+
+
+def _eval(jaxpr, consts, args, counts: dict) -> list:
+    """Evaluate ``jaxpr`` primitive by primitive, counting each executed one; control flow
+    (``while``, ``scan``, ``cond``) runs with the actual values, so a loop's body is counted
+    as many times as it runs."""
+    import jax.numpy as jnp
+    from jax._src import core
+
+    env = {}
+
+    def read(v):
+        return v.val if isinstance(v, core.Literal) else env[v]
+
+    for v, x in zip(jaxpr.constvars, consts, strict=True):
+        env[v] = x
+    for v, x in zip(jaxpr.invars, args, strict=True):
+        env[v] = x
+    for eqn in jaxpr.eqns:
+        vals = [read(v) for v in eqn.invars]
+        name, params = eqn.primitive.name, eqn.params
+        if name == "while":
+            nc, nb = params["cond_nconsts"], params["body_nconsts"]
+            cj, bj = params["cond_jaxpr"], params["body_jaxpr"]
+            cc, bc, carry = vals[:nc], vals[nc : nc + nb], vals[nc + nb :]
+            while True:
+                pred = _eval(cj.jaxpr, cj.consts, cc + carry, counts)[0]
+                if not bool(jnp.any(pred)):
+                    break
+                new = _eval(bj.jaxpr, bj.consts, bc + carry, counts)
+                counts["while_trips"] += 1
+                # a batched predicate (vmap of a while): the whole batch runs the body, the
+                # points whose predicate is false keep their carry
+                carry = [
+                    jnp.where(jnp.reshape(pred, pred.shape + (1,) * (x.ndim - pred.ndim)), y, x)
+                    for x, y in zip(carry, new, strict=True)
+                ]
+            outs = carry
+        elif name == "scan":
+            # a fixed trip count: the body counted statically, the values by XLA
+            _static(params["jaxpr"].jaxpr, counts, int(params["length"]))
+            outs = eqn.primitive.bind(*vals, **params)
+        elif name == "cond":
+            br = params["branches"][int(vals[0])]
+            outs = _eval(br.jaxpr, br.consts, vals[1:], counts)
+        elif name in ("pjit", "jit", "closed_call", "core_call", "remat"):
+            sub = params.get("jaxpr") or params.get("call_jaxpr")
+            outs = _eval(sub.jaxpr, sub.consts, vals, counts)
+        elif name in ("custom_jvp_call", "custom_vjp_call", "custom_vjp_call_jaxpr"):
+            sub = params.get("call_jaxpr") or params.get("fun_jaxpr")
+            outs = _eval(sub.jaxpr, sub.consts, vals, counts)
+        else:
+            _count(eqn, counts)
+            outs = eqn.primitive.bind(*vals, **params)
+            if not eqn.primitive.multiple_results:
+                outs = [outs]
+        for v, x in zip(eqn.outvars, outs, strict=True):
+            env[v] = x
+    return [read(v) for v in jaxpr.outvars]
 
 
 def jaxpr_flops(fn, *args) -> dict:
-    """Count the operations of ``fn(*args)`` from its jaxpr (see the module docstring)."""
+    """Count the operations ``fn(*args)`` executes, primitive by primitive from its jaxpr
+    (see the module docstring); ``while_trips`` is the number of loop-body executions."""
     import jax
 
     closed = jax.make_jaxpr(fn)(*args)
@@ -112,9 +168,9 @@ def jaxpr_flops(fn, *args) -> dict:
         "transcendental": 0,
         "linalg_calls": 0,
         "eig_estimate": 0,
-        "while_loops": 0,
+        "while_trips": 0,
     }
-    _walk(closed.jaxpr, counts, 1)
+    _eval(closed.jaxpr, closed.consts, jax.tree_util.tree_leaves(args), counts)
     counts["total"] = counts["arithmetic"] + counts["transcendental"] + counts["eig_estimate"]
     return counts
 

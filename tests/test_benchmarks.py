@@ -89,6 +89,16 @@ def test_flop_count_of_a_known_program():
     assert c["arithmetic"] == 30 + 3 + 6 + 1
 
 
+def test_flop_count_runs_while_loops_their_actual_trip_count():
+    def f(x):  # doubles until above 100: 1 -> 128 in 7 trips, 1 mul each on 2 elements
+        return jax.lax.while_loop(lambda y: y[0] < 100.0, lambda y: 2.0 * y, x)
+
+    c = flops.jaxpr_flops(f, jnp.ones(2))
+    assert c["while_trips"] == 7
+    assert c["arithmetic"] == 7 * 2
+    assert flops.jaxpr_flops(f, jnp.full(2, 50.0))["while_trips"] == 1
+
+
 def test_flattening_finds_the_knee():
     rows = [
         {"batch": 10, "us_per_point": 100.0},
