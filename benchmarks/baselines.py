@@ -197,13 +197,19 @@ def agreement_coupled(heli, P, speeds_m_s=AGREEMENT_SPEEDS) -> dict:
     return {"points": rows, "worst_A_rel_diff": worst, "passed": bool(worst < 1e-6)}
 
 
-def time_numpy_loop(P, n: int, model: str = "lon") -> dict:
+def time_numpy_loop(P, n: int, model: str = "lon", passes: int = 4) -> dict:
+    """The per-point loop over ``n`` speeds in ``passes`` interleaved passes (each over the
+    whole speed range); the time per point of the best pass, as the library's best of
+    several calls: a pass slowed by another job on the machine does not count against it."""
     import control
 
     v = speeds(n)
-    t = time.perf_counter()
-    As = [numpy_point(P, float(s), model)[1] for s in v]
-    t_loop = time.perf_counter() - t
+    As, per_point = [], []
+    for i in range(passes):
+        t = time.perf_counter()
+        As += [numpy_point(P, float(s), model)[1] for s in v[i::passes]]
+        per_point.append((time.perf_counter() - t) / len(v[i::passes]))
+    t_loop = min(per_point) * n
     k = As[0].shape[-1]
     B, C, D = np.zeros((k, 1)), np.eye(k), np.zeros((k, 1))
     t = time.perf_counter()
@@ -212,6 +218,8 @@ def time_numpy_loop(P, n: int, model: str = "lon") -> dict:
     t_damp = time.perf_counter() - t
     return {
         "points": n,
+        "passes": passes,
+        "s_per_point_of_each_pass": per_point,
         "s_per_point": t_loop / n,
         "points_per_s": n / t_loop,
         "control_damp_s_per_point": t_damp / n,
