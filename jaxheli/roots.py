@@ -19,6 +19,10 @@ roots have an imaginary part of exactly 0). Three backends, ``method=``:
   straight-line code on the entries, its derivative too (batched, about 0.3 us a 4x4 matrix on
   a 2-core CPU, 7-8x faster than batched ``numpy.linalg.eigvals``; ``benchmarks/roots.py``).
 
+Both pure-XLA backends work on ``A / s``, ``s`` the power of two nearest below ``max
+|a_ij|`` (exact), and scale the roots back: the polynomial's coefficients of ``A`` itself grow
+as ``||A||^n`` and would overflow float32 from entries of about 1e9.
+
 Accuracy of the pure-XLA backends in float64 against ``numpy.linalg.eigvals``
 (``tests/test_roots_robust.py``, bounds about ten times the worst case seen): ``max |error| <=
 1e-12 ||A||_F`` on random Gaussian matrices up to 12x12, ``<= 1e-11 ||A||_F`` (n = 8) and
@@ -150,9 +154,23 @@ def _roots_batched(A, method: str, eps: float | None):
     # jit: one compiled program per shape, also for eager calls (op-by-op dispatch of the
     # pure-XLA pipeline would cost ~0.1 s a call).
     fun = partial(_roots_matrix, method=method, eps=eps)
+    if method != "lapack":
+        fun = partial(_power_of_two_scaled, fun)
     for _ in range(A.ndim - 2):
         fun = jax.vmap(fun)
     return fun(A)
+
+
+def _power_of_two_scaled(fun, A):
+    """``fun(A)`` (the eigenvalues, homogeneous of degree 1) as ``s fun(A / s)`` with ``s`` the
+    power of two nearest below ``max |a_ij|``: exact (no rounding), and the characteristic
+    polynomial of ``A / s`` has coefficients of order 1, where those of ``A`` grow as
+    ``||A||^n`` and overflow in float32 from entries of about 1e9 (the matrices of failed
+    trims reach that) or underflow for tiny ones. ``s`` is a constant for the derivative."""
+    big = lax.stop_gradient(jnp.max(jnp.abs(A)))
+    ok = jnp.isfinite(big) & (big > 0)
+    s = _pow2(jnp.floor(jnp.log2(jnp.where(ok, big, 1.0))))
+    return fun(A / s) * s
 
 
 def spectral_abscissa(lam: jax.Array, axis: int = -1) -> jax.Array:
