@@ -19,9 +19,9 @@ roots have an imaginary part of exactly 0). Three backends, ``method=``:
   straight-line code on the entries, its derivative too (batched, about 0.3 us a 4x4 matrix on
   a 2-core CPU, 7-8x faster than batched ``numpy.linalg.eigvals``; ``benchmarks/roots.py``).
 
-Both pure-XLA backends work on ``A / s``, ``s`` the power of two nearest below ``max
-|a_ij|`` (exact), and scale the roots back: the polynomial's coefficients of ``A`` itself grow
-as ``||A||^n`` and would overflow float32 from entries of about 1e9.
+In float32 both pure-XLA backends work on ``A / s``, ``s`` the power of two nearest below
+``max |a_ij|`` (exact), and scale the roots back: the polynomial's coefficients of ``A`` itself
+grow as ``||A||^n`` and would overflow float32 from entries of about 1e9 (float64: 1e77).
 
 Accuracy of the pure-XLA backends in float64 against ``numpy.linalg.eigvals``
 (``tests/test_roots_robust.py``, bounds about ten times the worst case seen): ``max |error| <=
@@ -165,12 +165,17 @@ def _power_of_two_scaled(fun, A):
     """``fun(A)`` (the eigenvalues, homogeneous of degree 1) as ``s fun(A / s)`` with ``s`` the
     power of two nearest below ``max |a_ij|``: exact (no rounding), and the characteristic
     polynomial of ``A / s`` has coefficients of order 1, where those of ``A`` grow as
-    ``||A||^n`` and overflow in float32 from entries of about 1e9 (the matrices of failed
-    trims reach that) or underflow for tiny ones. ``s`` is a constant for the derivative."""
+    ``||A||^n`` and overflow float32 from entries of about 1e9 (the matrices of failed trims
+    reach that). Float64 would need entries of about 1e77, so there ``fun(A)`` is returned as
+    it is (the scaling would double the cost of the closed form). ``s`` is a constant for the
+    derivative."""
+    if jnp.finfo(A.dtype).bits >= 64:
+        return fun(A)
     big = lax.stop_gradient(jnp.max(jnp.abs(A)))
     ok = jnp.isfinite(big) & (big > 0)
-    s = _pow2(jnp.floor(jnp.log2(jnp.where(ok, big, 1.0))))
-    return fun(A / s) * s
+    _, e = jnp.frexp(jnp.where(ok, big, 1.0))  # big = m 2^e, 1/2 <= m < 1: bit operations
+    k = (e - 1).astype(A.dtype)
+    return fun(A * _pow2(-k)) * _pow2(k)
 
 
 def spectral_abscissa(lam: jax.Array, axis: int = -1) -> jax.Array:

@@ -762,23 +762,18 @@ def test_second_derivatives_of_aberth_at_7x7():
 
 
 @pytest.mark.parametrize("method", ["closed", "aberth"])
-def test_polynomial_backends_are_scale_invariant_far_from_unit_entries(method):
+def test_polynomial_backends_do_not_overflow_in_float32(method):
     """The characteristic polynomial's coefficients grow as ||A||^n: without the power-of-two
     scaling inside roots, float32 overflows from entries of about 1e9 (the matrices of failed
-    trims reach that) and float64 from about 1e77. Roots of c A are c times those of A."""
-    rng = np.random.default_rng(7)
-    A = rng.standard_normal((4, 4))
-    lam = np.asarray(jaxheli.roots(jnp.asarray(A), method=method))
-    for c in (1e-80, 1e80):
-        scaled = np.asarray(jaxheli.roots(jnp.asarray(c * A), method=method))
-        np.testing.assert_allclose(scaled / c, lam, rtol=1e-12, atol=1e-12 * np.abs(lam).max())
+    trims reach that)."""
+    A = np.random.default_rng(7).standard_normal((4, 4))
     with jax.enable_x64(False):
-        A32 = jnp.asarray(1e10 * A, dtype=jnp.float32)
-        lam32 = np.asarray(jaxheli.roots(A32, method=method))
-        ref = np.sort_complex(np.linalg.eigvals(np.asarray(A32, dtype=np.float64)))
-        assert np.all(np.isfinite(lam32))
-        err = np.abs(np.sort_complex(lam32.astype(complex)) - ref).max()
-        assert err <= 1e-4 * np.abs(ref).max(), err
-        # and the derivative stays finite
-        g = jax.grad(lambda M: jnp.sum(jaxheli.roots(M, method=method).real))(A32)
-        assert np.all(np.isfinite(np.asarray(g)))
+        for c in (1e10, 1e-12):
+            A32 = jnp.asarray(c * A, dtype=jnp.float32)
+            lam32 = np.asarray(jaxheli.roots(A32, method=method))
+            ref = np.sort_complex(np.linalg.eigvals(np.asarray(A32, dtype=np.float64)))
+            assert np.all(np.isfinite(lam32)), (c, lam32)
+            err = np.abs(np.sort_complex(lam32.astype(complex)) - ref).max()
+            assert err <= 1e-4 * np.abs(ref).max(), (c, err)
+            g = jax.grad(lambda M: jnp.sum(jaxheli.roots(M, method=method).real))(A32)
+            assert np.all(np.isfinite(np.asarray(g))), c
