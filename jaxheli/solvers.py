@@ -1,4 +1,4 @@
-"""Fixed-iteration Newton solves differentiated by the implicit-function theorem.
+"""Newton solves, each point stopping once converged, with implicit-function derivatives.
 
 The solution ``x*(params)`` of ``residual(x, params) = 0`` is computed by Newton steps, at
 most a fixed number, each point stopping on its own once converged (a ``while_loop``, so it
