@@ -36,6 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.pipeline import ROOTS_METHOD
+from benchmarks.pipeline import _pipeline as _lon_pipeline
 from benchmarks.sweep import peak_rss_bytes
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "baselines.json"
@@ -48,8 +50,6 @@ GRADIENT_SPEEDS_KT = (0, 20, 40, 60, 80, 100, 120, 140)
 SCALING = (100, 1_000, 10_000, 100_000)  # direct jit(vmap); 10^6+ through jaxheli.sweep
 SWEEP_SIZES = (1_000_000,)
 BIG_SWEEP_SIZES = (10_000_000,)
-#: Eigenvalue backend of the longitudinal (4x4) pipeline; also timed: "lapack", the default.
-ROOTS_METHOD = "closed"
 SWEEP_CHUNK = 16_384  # points per compiled chunk of jaxheli.sweep (about 110 MB of temporaries)
 
 
@@ -83,12 +83,6 @@ def _flights(v):
 
     v = jnp.asarray(v, dtype=jnp.float64)
     return jaxheli.Flight(speed=v, climb_angle=jnp.zeros_like(v), density=jnp.full_like(v, 1.225))
-
-
-def _lon_pipeline(heli, flight, method: str = ROOTS_METHOD):
-    import jaxheli
-
-    return jaxheli.roots(jaxheli.longitudinal(heli, flight).A, method=method)
 
 
 def _lon_pipeline_lapack(heli, flight):
@@ -429,12 +423,11 @@ def flop_benchmark(heli, us_per_point: float, compiled, n: int, peak_n: int = 20
     )
     c_loads = flops.jaxpr_flops(loads, _flights(np.array([FLOP_SPEEDS[0]])))
     peak = flops.measured_peak(peak_n)
-    per_point = counts
-    limit_us = per_point["total"] / peak["peak_flop_per_s"] * 1e6
+    limit_us = counts["total"] / peak["peak_flop_per_s"] * 1e6
     return {
         "speeds_counted_m_s": list(FLOP_SPEEDS),
         "batch_counted": n,
-        "jaxpr_flops_per_point": per_point,
+        "jaxpr_flops_per_point": counts,
         # per point, but the loop-body executions of the whole batch
         "jaxpr_flops_per_point_executed_in_batch": {
             k: v if k == "while_trips" else v / n for k, v in batch.items()
@@ -446,7 +439,7 @@ def flop_benchmark(heli, us_per_point: float, compiled, n: int, peak_n: int = 20
         "limit_us_per_point": limit_us,
         "limit_points_per_s": 1e6 / limit_us,
         "measured_us_per_point": us_per_point,
-        "achieved_flop_per_s": per_point["total"] / (us_per_point * 1e-6),
+        "achieved_flop_per_s": counts["total"] / (us_per_point * 1e-6),
         "fraction_of_peak": limit_us / us_per_point,
     }
 

@@ -141,7 +141,7 @@ def _eval(jaxpr, consts, args, counts: dict) -> list:
         elif name == "cond":
             br = params["branches"][int(vals[0])]
             outs = _eval(br.jaxpr, br.consts, vals[1:], counts)
-        elif name in ("pjit", "jit", "closed_call", "core_call", "remat"):
+        elif name in ("pjit", "jit", "closed_call"):
             sub = params.get("jaxpr") or params.get("call_jaxpr")
             outs = _eval(sub.jaxpr, sub.consts, vals, counts)
         elif name in ("custom_jvp_call", "custom_vjp_call", "custom_vjp_call_jaxpr"):

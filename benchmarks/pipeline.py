@@ -30,7 +30,8 @@ BATCH_SIZES = (1_000, 10_000, 100_000)
 QUICK_BATCH_SIZES = (256,)
 #: Speeds of the batch (m/s): rearward flight to fast cruise, where the presets trim.
 SPEED_RANGE = (-10.0, 80.0)
-#: Eigenvalue backend of the 4x4 pipeline (benchmarks.baselines also times LAPACK beside it).
+#: Eigenvalue backend of the 4x4 pipeline in every benchmark, as the sweeps' ready-made
+#: functions (``jaxheli.sweep.READY_MADE_ROOTS_METHOD``); benchmarks.baselines also times LAPACK.
 ROOTS_METHOD = "closed"
 
 
@@ -80,10 +81,11 @@ def flights(n: int):
     )
 
 
-def _pipeline(heli, flight):
+def _pipeline(heli, flight, method: str = ROOTS_METHOD):
+    """Roots of the longitudinal ``A`` (trim, derivatives, matrix, eigenvalues by ``method``)."""
     import jaxheli
 
-    return jaxheli.roots(jaxheli.longitudinal(heli, flight).A, method=ROOTS_METHOD)
+    return jaxheli.roots(jaxheli.longitudinal(heli, flight).A, method=method)
 
 
 def _block(tree):

@@ -45,7 +45,9 @@ def longitudinal_roots_only(heli, flight):
     import jaxheli
 
     m = jaxheli.longitudinal(heli, flight)
-    return {"roots": jaxheli.roots(m.A, method="closed"), "converged": m.trim.converged}
+    from benchmarks.pipeline import ROOTS_METHOD
+
+    return {"roots": jaxheli.roots(m.A, method=ROOTS_METHOD), "converged": m.trim.converged}
 
 
 def grid(n: int):
