@@ -94,6 +94,23 @@ def downwash_lag(heli: Helicopter, flight: Flight, trim_state: Trim):
     return heli.tail_arm * U / (U**2 + v_i**2)
 
 
+def state_and_control_jacobians(loads, n_states: int, n_controls: int, dtype):
+    """``(d loads/d states, d loads/d controls)`` at zero increments, for
+    ``loads(states, controls)`` (1-D increments; ``loads`` returns an array).
+
+    Two forward-mode Jacobians, one with a tangent per state, one per control, rather than one
+    of ``n_states + n_controls`` tangents: under ``vmap`` XLA on CPU runs the narrower tangent
+    arrays faster (bo105, 10^4 points, one core: the longitudinal pipeline 11.7-12.0 -> 10.0-10.2
+    us a point, the coupled one 36.9 -> 34.7), and a caller that uses only the state columns
+    needs only the first.
+    """
+    states0, controls0 = jnp.zeros(n_states, dtype=dtype), jnp.zeros(n_controls, dtype=dtype)
+    return (
+        jax.jacfwd(loads, argnums=0)(states0, controls0),
+        jax.jacfwd(loads, argnums=1)(states0, controls0),
+    )
+
+
 def derivatives(
     heli: Helicopter, flight: Flight, trim_state: Trim | None = None
 ) -> LongitudinalDerivatives:
@@ -106,17 +123,19 @@ def derivatives(
         trim_state = trim(heli, flight, lateral=False)
     controls = trim_state.controls
 
-    def loads(z):
-        # z = (u, w, q, B1, theta0, dv_i at the tailplane); exact zeros elsewhere (constants,
-        # so the Jacobian carries no tangents for v, p, r, A1, theta_t)
-        zero = jnp.zeros_like(z[0])
-        dx = jnp.stack([z[0], zero, z[1], zero, z[2], zero])
-        dc = jnp.stack([z[4], zero, z[3], zero])
-        f, m, _, v_i = wind_loads(heli, flight, trim_state.alpha, controls, dx, dc, z[5])
+    def loads(states, inputs):
+        # states = (u, w, q, dv_i at the tailplane), inputs = (B1, theta0); exact zeros
+        # elsewhere (constants, so the Jacobians carry no tangents for v, p, r, A1, theta_t)
+        zero = jnp.zeros_like(states[0])
+        dx = jnp.stack([states[0], zero, states[1], zero, states[2], zero])
+        dc = jnp.stack([inputs[1], zero, inputs[0], zero])
+        f, m, _, v_i = wind_loads(heli, flight, trim_state.alpha, controls, dx, dc, states[3])
         return jnp.stack([f[0], f[2], m[1], v_i])
 
-    z0 = jnp.zeros(6, dtype=jnp.result_type(float, trim_state.alpha))
-    J = jax.jacfwd(loads)(z0)
+    dtype = jnp.result_type(float, trim_state.alpha)
+    J_states, J_inputs = state_and_control_jacobians(loads, 4, 2, dtype)
+    # columns (u, w, q, B1, theta0, dv_i at the tailplane)
+    J = jnp.concatenate([J_states[:, :3], J_inputs, J_states[:, 3:]], axis=1)
     m = heli.mass.mass
     Iyy = wind_axes_pitch_inertia(heli, trim_state)
     X, Z, M, VI = J[0] / m, J[1] / m, J[2] / Iyy, J[3]
@@ -298,16 +317,16 @@ def lateral_derivatives(
         trim_state = trim(heli, flight)
     controls = trim_state.controls
 
-    def loads(z):
-        # z = (v, p, r, A1, theta_t)
-        zero = jnp.zeros_like(z[0])
-        dx = jnp.stack([zero, z[0], zero, z[1], zero, z[2]])
-        dc = jnp.stack([zero, z[3], zero, z[4]])
+    def loads(states, inputs):
+        # states = (v, p, r), inputs = (A1, theta_t)
+        zero = jnp.zeros_like(states[0])
+        dx = jnp.stack([zero, states[0], zero, states[1], zero, states[2]])
+        dc = jnp.stack([zero, inputs[0], zero, inputs[1]])
         f, m, _, _ = wind_loads(heli, flight, trim_state.alpha, controls, dx, dc)
         return jnp.stack([f[1], m[0], m[2]])
 
-    z0 = jnp.zeros(5, dtype=jnp.result_type(float, trim_state.alpha))
-    J = jax.jacfwd(loads)(z0)
+    dtype = jnp.result_type(float, trim_state.alpha)
+    J = jnp.concatenate(state_and_control_jacobians(loads, 3, 2, dtype), axis=1)
     Ixx, _, Izz, Ixz = wind_axes_inertia(heli, trim_state)
     m = heli.mass.mass
     Y, L, N = J[0] / m, J[1] / Ixx, J[2] / Izz
@@ -411,12 +430,13 @@ def body_derivatives(heli: Helicopter, flight: Flight, trim_state: Trim | None =
     vel0 = matvec(R, jnp.stack([flight.speed, 0.0 * flight.speed, 0.0 * flight.speed]))
     controls = trim_state.controls
 
-    def loads(z):
-        out = body_loads(heli, flight.density, vel0 + z[0:3], z[3:6], controls + z[6:10])
+    def loads(states, inputs):
+        # states = body velocity (m/s) and rate (rad/s) increments, inputs = control ones
+        out = body_loads(heli, flight.density, vel0 + states[0:3], states[3:6], controls + inputs)
         return jnp.concatenate([out.force, out.moment])
 
-    z0 = jnp.zeros(10, dtype=jnp.result_type(float, trim_state.alpha))
-    Jz = jax.jacfwd(loads)(z0)
+    dtype = jnp.result_type(float, trim_state.alpha)
+    Jz = jnp.concatenate(state_and_control_jacobians(loads, 6, 4, dtype), axis=1)
 
     def lag_loads(z):
         # z = (w in flight-path axes, increment of the induced velocity at the tailplane)
@@ -425,7 +445,7 @@ def body_derivatives(heli: Helicopter, flight: Flight, trim_state: Trim | None =
         _, m, _, v_i = wind_loads(heli, flight, trim_state.alpha, controls, dx, None, z[1])
         return jnp.stack([m[1], v_i])
 
-    Jl = jax.jacfwd(lag_loads)(z0[:2])
+    Jl = jax.jacfwd(lag_loads)(jnp.zeros(2, dtype=dtype))
     Mwdot = -downwash_lag(heli, flight, trim_state) * Jl[0, 1] * Jl[1, 0]
     return BodyDerivatives(
         F=Jz[:3, :6], Mo=Jz[3:, :6], F_c=Jz[:3, 6:], Mo_c=Jz[3:, 6:],
