@@ -120,7 +120,19 @@ def derivatives(
     ``jaxheli.trim(heli, flight, lateral=False)``); pass the full trim to linearise about it.
     """
     if trim_state is None:
-        trim_state = trim(heli, flight, lateral=False)
+        return _symmetric_derivatives(heli, flight, trim(heli, flight, lateral=False))
+    return _derivatives(heli, flight, trim_state, symmetric=False)
+
+
+def _symmetric_derivatives(heli: Helicopter, flight: Flight, trim_state: Trim):
+    """:func:`derivatives` about the symmetric trim ``trim(heli, flight, lateral=False)``
+    (``A1 = theta_t = bank = 0`` by construction), with the rotor's symmetric-flight closed
+    forms: the same numbers, fewer operations. Private: about any other trim it would drop
+    the lateral cyclic's terms, so only callers that made the trim themselves use it."""
+    return _derivatives(heli, flight, trim_state, symmetric=True)
+
+
+def _derivatives(heli, flight, trim_state, symmetric: bool) -> LongitudinalDerivatives:
     controls = trim_state.controls
 
     def loads(states, inputs):
@@ -129,7 +141,9 @@ def derivatives(
         zero = jnp.zeros_like(states[0])
         dx = jnp.stack([states[0], zero, states[1], zero, states[2], zero])
         dc = jnp.stack([inputs[1], zero, inputs[0], zero])
-        f, m, _, v_i = wind_loads(heli, flight, trim_state.alpha, controls, dx, dc, states[3])
+        f, m, _, v_i = wind_loads(
+            heli, flight, trim_state.alpha, controls, dx, dc, states[3], symmetric
+        )
         return jnp.stack([f[0], f[2], m[1], v_i])
 
     dtype = jnp.result_type(float, trim_state.alpha)

@@ -46,16 +46,18 @@ def _rotate_y(c, s, v):
     return jnp.stack([c * v[0] + s * v[2], v[1], c * v[2] - s * v[0]])
 
 
-def body_loads(heli, density, vel, omega, controls, dvi_tail=0.0) -> Loads:
+def body_loads(heli, density, vel, omega, controls, dvi_tail=0.0, symmetric=False) -> Loads:
     """Loads of all parts at body velocity ``vel`` (m/s) and rate ``omega`` (rad/s).
 
     ``controls = (theta0, A1, B1, theta_t)`` in rad. The tailplane sees the main-rotor induced
     velocity plus ``dvi_tail`` (m/s): the derivative engine differentiates with respect to it
-    to form the downwash-lag derivative ``Mwdot``.
+    to form the downwash-lag derivative ``Mwdot``. ``symmetric`` (static): the side
+    velocity, roll rate and lateral cyclic are zero, see :func:`jaxheli.rotor.rotor_loads`.
     """
 
     def quasi_static(v_hub, omega_shaft):
-        return rotor_loads(heli.rotor, density, v_hub, omega_shaft, controls[:3]), None
+        rl = rotor_loads(heli.rotor, density, v_hub, omega_shaft, controls[:3], symmetric)
+        return rl, None
 
     return assemble_loads(heli, density, vel, omega, controls, quasi_static, dvi_tail)[0]
 
@@ -86,12 +88,17 @@ def assemble_loads(heli, density, vel, omega, controls, rotor_fn, dvi_tail=0.0):
     return Loads(force, moment, rl), extra
 
 
-def wind_loads(heli, flight, alpha, controls, dx=None, dcontrols=None, dvi_tail=0.0):
+def wind_loads(
+    heli, flight, alpha, controls, dx=None, dcontrols=None, dvi_tail=0.0, symmetric=False
+):
     """Loads in (body-fixed) wind axes for a disturbance of the trimmed motion.
 
     ``alpha`` is the body's pitch above the flight path (rad); ``dx = (u, v, w, p, q, r)`` the
     disturbance velocities (m/s) and rates (rad/s) in wind axes; ``dcontrols`` the control
     increments; ``dvi_tail`` an increment of the induced velocity at the tailplane (m/s).
+    ``symmetric`` (static) asserts symmetric flight: ``v``, ``p`` and the lateral cyclic
+    ``A1`` (with its increment) are zero, so the rotor drops their terms
+    (:func:`jaxheli.rotor.rotor_loads`); only for the longitudinal trim and derivatives.
     Returns ``(force_wind, moment_wind, rotor_loads, induced_velocity)``.
     """
     # pitch_rotation(alpha) @ v is _rotate_y(c, -s, v), its transpose _rotate_y(c, s, v).
@@ -106,6 +113,6 @@ def wind_loads(heli, flight, alpha, controls, dx=None, dcontrols=None, dvi_tail=
         vel = _rotate_y(ca, -sa, jnp.stack([flight.speed + dx[0], dx[1], dx[2]]))
         omega = _rotate_y(ca, -sa, dx[3:6])
     c = controls if dcontrols is None else controls + dcontrols
-    loads = body_loads(heli, flight.density, vel, omega, c, dvi_tail)
+    loads = body_loads(heli, flight.density, vel, omega, c, dvi_tail, symmetric)
     v_i = loads.rotor.lambda_i * heli.rotor.omega * heli.rotor.radius
     return _rotate_y(ca, sa, loads.force), _rotate_y(ca, sa, loads.moment), loads.rotor, v_i

@@ -73,18 +73,22 @@ def _like(v, x):
     return jnp.broadcast_to(v, jnp.broadcast_shapes(jnp.shape(v), jnp.shape(x)))
 
 
-def flapping(mu, rates, controls, twist, gamma, nu2):
+def flapping(mu, rates, controls, twist, gamma, nu2, symmetric: bool = False):
     """Quasi-static flapping ``(a0, a1, b1)`` (rad, shaft-relative) as ``f0 + lam * f_lam``.
 
     ``mu = (mu_x, mu_y)``, ``rates = (p_hat, q_hat)``, ``controls = (theta0, A1, B1)``;
     ``nu2 = lambda_beta^2``. Harmonic balance: the flap inertia and spring give harmonics
     ``(nu2 a0, -(nu2 - 1) a1, -(nu2 - 1) b1)``; aerodynamics ``gamma (h0 + h_lam lam + H a)``;
     gyroscopic ``(0, 2 p, -2 q)``. Returns ``(f0, f_lam)``, each of shape (3,).
+    ``symmetric``: see :func:`rotor_loads`.
     """
     mux, muy = mu
     p, q = rates
     th0, A1, B1 = controls
-    out = cf.flap_harmonics(mux, muy, p, q, th0, twist, A1, B1)
+    if symmetric:
+        out = cf.flap_harmonics_symmetric(mux, q, th0, twist, B1)
+    else:
+        out = cf.flap_harmonics(mux, muy, p, q, th0, twist, A1, B1)
     # Entry by entry (solvers.inverse3): H's constant entries (zeros) stay constants.
     H = [_like(v, mux) for v in out[:9]]
     diag = (nu2, -(nu2 - 1.0), -(nu2 - 1.0))
@@ -128,7 +132,9 @@ def solve_inflow(c0, c1, mu2, mu_z):
     return x[0]
 
 
-def rotor_loads(rotor: Rotor, density, v_hub, omega_shaft, controls) -> RotorLoads:
+def rotor_loads(
+    rotor: Rotor, density, v_hub, omega_shaft, controls, symmetric: bool = False
+) -> RotorLoads:
     """Main-rotor loads from the hub velocity and body rates in shaft axes.
 
     Parameters
@@ -138,6 +144,12 @@ def rotor_loads(rotor: Rotor, density, v_hub, omega_shaft, controls) -> RotorLoa
     v_hub : (3,) velocity of the hub relative to the air in shaft axes (m/s)
     omega_shaft : (3,) body angular velocity in shaft axes (rad/s)
     controls : (3,) ``(theta0, A1, B1)`` in rad, in the rotor's own azimuth convention
+    symmetric : static; ``True`` asserts symmetric flight, a zero side velocity ``v_hub[1]``,
+        roll rate ``omega_shaft[0]`` and lateral cyclic ``A1`` (their values are then not
+        read, nor differentiated): the closed forms without those terms, the same numbers at
+        about 40% of the in-plane loads' operations. For the longitudinal trim and
+        derivatives (:mod:`jaxheli.trim`, :mod:`jaxheli.derivatives`), where those are exact
+        zeros by construction.
     """
     d = rotor.direction  # mirror a clockwise rotor into the anticlockwise frame
     tip = rotor.omega * rotor.radius
@@ -149,10 +161,13 @@ def rotor_loads(rotor: Rotor, density, v_hub, omega_shaft, controls) -> RotorLoa
     nu2 = 1.0 + rotor.flap_stiffness_ratio
     a_s = a * rotor.solidity
     tw = rotor.twist
-    f0, f_lam = flapping((mux, muy), (p_hat, q_hat), (th0, A1, B1), tw, gamma, nu2)
+    f0, f_lam = flapping((mux, muy), (p_hat, q_hat), (th0, A1, B1), tw, gamma, nu2, symmetric)
 
     # C_T = (a s / 2) mean(int f_L) is affine in the inflow lambda and the flapping.
-    T0, T_lam, *T_flap = cf.thrust_terms(mux, muy, p_hat, q_hat, th0, tw, A1, B1)
+    if symmetric:
+        T0, T_lam, *T_flap = cf.thrust_terms_symmetric(mux, q_hat, th0, tw, B1)
+    else:
+        T0, T_lam, *T_flap = cf.thrust_terms(mux, muy, p_hat, q_hat, th0, tw, A1, B1)
     T_flap = jnp.stack([_like(v, mux) for v in T_flap])
     c0 = 0.5 * a_s * (T0 + jnp.sum(T_flap * f0))
     c1 = 0.5 * a_s * (T_lam + jnp.sum(T_flap * f_lam))
@@ -161,9 +176,11 @@ def rotor_loads(rotor: Rotor, density, v_hub, omega_shaft, controls) -> RotorLoa
     coeffs = f0 + lam * f_lam
     a0, a1, b1 = coeffs[0], coeffs[1], coeffs[2]
     fT = (c0 + c1 * lam) / (0.5 * a_s)
-    fx, fy, fQ = cf.inplane_loads(
-        mux, muy, lam, p_hat, q_hat, th0, tw, A1, B1, a0, a1, b1, rotor.profile_drag / a
-    )
+    dla = rotor.profile_drag / a
+    if symmetric:
+        fx, fy, fQ = cf.inplane_loads_symmetric(mux, lam, q_hat, th0, tw, B1, a0, a1, b1, dla)
+    else:
+        fx, fy, fQ = cf.inplane_loads(mux, muy, lam, p_hat, q_hat, th0, tw, A1, B1, a0, a1, b1, dla)
     # Per-blade element force / (1/2 rho a c (Omega R)^2 R): f_L (-e_z - beta e_r) - f_in e_t,
     # with e_r = (-cos, sin, 0), e_t = (sin, cos, 0); the b blades sum to b * azimuth mean.
     scale = 0.5 * density * a * rotor.chord * tip**2 * rotor.radius * rotor.blades

@@ -22,6 +22,7 @@ from jaxheli.derivatives import (
     LateralNondimensional,
     LongitudinalDerivatives,
     NondimensionalDerivatives,
+    _symmetric_derivatives,
     body_derivatives,
     derivatives,
     lateral_derivatives,
@@ -105,8 +106,12 @@ def longitudinal(heli: Helicopter, flight: Flight, trim_state: Trim | None = Non
     ``trim(heli, flight, lateral=False)``); pass ``trim_state`` (e.g. the full trim) to
     linearise about another.
     """
-    t = trim(heli, flight, lateral=False) if trim_state is None else trim_state
-    d = derivatives(heli, flight, t)
+    if trim_state is None:
+        t = trim(heli, flight, lateral=False)
+        d = _symmetric_derivatives(heli, flight, t)
+    else:
+        t = trim_state
+        d = derivatives(heli, flight, t)
     nd = nondimensional(d, heli, flight)
     A, B = longitudinal_matrices(d, flight)
     A_hat, B_hat = nondimensional_matrices(nd, flight)

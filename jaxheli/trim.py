@@ -83,7 +83,9 @@ def _controls(x):
 def _residual(x, params):
     """Scaled equilibrium residual: forces / W, moments / (W R), flight-path axes."""
     heli, flight = params
-    force, moment, _, _ = wind_loads(heli, flight, x[2], _controls(x))
+    # The longitudinal trim (3 unknowns) holds A1 = theta_t = bank = 0: symmetric flight.
+    symmetric = x.shape[0] == 3
+    force, moment, _, _ = wind_loads(heli, flight, x[2], _controls(x), symmetric=symmetric)
     return _balance(x, heli, flight, force, moment)
 
 
@@ -189,7 +191,7 @@ def trim(heli: Helicopter, flight: Flight, *, lateral: bool = True) -> Trim:
     if not lateral:
         x0 = x0[:3]
     x = newton_solve(_residual, x0, (heli, flight), TRIM_ITERATIONS)
-    force, moment, rl, _ = wind_loads(heli, flight, x[2], _controls(x))
+    force, moment, rl, _ = wind_loads(heli, flight, x[2], _controls(x), symmetric=not lateral)
     # The residual norm from the same loads (one evaluation, not two); like newton's, its
     # derivative is zero.
     err = jax.lax.stop_gradient(jnp.max(jnp.abs(_balance(x, heli, flight, force, moment))))

@@ -10,8 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import jaxheli
 from jaxheli import _rotor_closed_form as cf
-from jaxheli.rotor import flapping
+from jaxheli.rotor import flapping, rotor_loads
 
 jax.config.update("jax_enable_x64", True)
 
@@ -87,3 +88,35 @@ def test_closed_forms_vectorise():
     mux = jnp.linspace(0.0, 0.4, 5)
     out = jax.vmap(lambda m: flapping((m, 0.0), (0.0, 0.0), (0.2, 0.0, 0.0), -0.1, 6.0, 1.1))(mux)
     assert out[0].shape == (5, 3)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_symmetric_flight_forms_are_the_general_ones_without_lateral_terms(seed):
+    """The symmetric-flight closed forms (mu_y = p = A1 = 0) against the general ones there,
+    and the rotor's loads through either path (the longitudinal trim and derivatives use the
+    symmetric one)."""
+    rng = np.random.default_rng(100 + seed)
+    mux, lam, q = rng.uniform(-0.4, 0.4), rng.uniform(-0.05, 0.1), rng.uniform(-0.05, 0.05)
+    th0, tw, B1 = rng.uniform(0, 0.3), rng.uniform(-0.3, 0), rng.uniform(-0.1, 0.1)
+    a0, a1, b1, dla = *rng.uniform(-0.1, 0.1, 3), rng.uniform(0, 0.003)
+    pairs = [
+        (cf.flap_harmonics(mux, 0.0, 0.0, q, th0, tw, 0.0, B1),
+         cf.flap_harmonics_symmetric(mux, q, th0, tw, B1)),
+        (cf.thrust_terms(mux, 0.0, 0.0, q, th0, tw, 0.0, B1),
+         cf.thrust_terms_symmetric(mux, q, th0, tw, B1)),
+        (cf.inplane_loads(mux, 0.0, lam, 0.0, q, th0, tw, 0.0, B1, a0, a1, b1, dla),
+         cf.inplane_loads_symmetric(mux, lam, q, th0, tw, B1, a0, a1, b1, dla)),
+    ]  # fmt: skip
+    for general, symmetric in pairs:
+        np.testing.assert_allclose(
+            np.asarray(symmetric, float), np.asarray(general, float), rtol=1e-13, atol=1e-16
+        )
+
+    rotor = jaxheli.presets.load("bo105").rotor
+    v_hub = jnp.array([rng.uniform(0, 80), 0.0, rng.uniform(-5, 5)])
+    omega = jnp.array([0.0, rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)])
+    controls = jnp.array([th0, 0.0, B1])
+    general = rotor_loads(rotor, 1.225, v_hub, omega, controls)
+    symmetric = rotor_loads(rotor, 1.225, v_hub, omega, controls, symmetric=True)
+    for g, s in zip(general, symmetric, strict=True):
+        np.testing.assert_allclose(np.asarray(s), np.asarray(g), rtol=1e-12, atol=1e-9)

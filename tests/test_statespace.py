@@ -51,6 +51,29 @@ def _quartic_by_hand(d, flight):
     return det.coef[::-1]  # highest power first
 
 
+_general_model = jax.jit(jaxheli.longitudinal)  # given a trim: the rotor's general closed forms
+_general_loads = jax.jit(jaxheli.forces.wind_loads)
+
+
+def test_symmetric_flight_path_equals_the_general_one(model):
+    """``longitudinal(heli, flight)`` trims and differentiates with the rotor's symmetric-flight
+    closed forms; handed the same trim, ``longitudinal`` takes the general ones. Both give the
+    same model, and the trim balances the general force model too."""
+    flight, m = model
+    general = _general_model(HINGELESS, flight, m.trim)
+    np.testing.assert_allclose(np.asarray(m.A), np.asarray(general.A), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(m.B), np.asarray(general.B), rtol=1e-12, atol=1e-12)
+    force, moment, _, _ = _general_loads(HINGELESS, flight, m.trim.alpha, m.trim.controls)
+    W = HINGELESS.mass.mass * jaxheli.helicopter.G
+    tau = flight.climb_angle
+    residual = [
+        float(force[0]) / W - np.sin(tau),
+        float(force[2]) / W + np.cos(tau),
+        float(moment[1]) / (W * HINGELESS.rotor.radius),
+    ]
+    np.testing.assert_allclose(residual, 0.0, atol=1e-9)
+
+
 def test_quartic_expanded_by_hand_has_the_matrix_roots(model):
     flight, m = model
     coeffs = _quartic_by_hand(m.derivatives, flight)

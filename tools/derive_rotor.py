@@ -117,6 +117,31 @@ def main() -> None:
         [FX, FY, FQ],
         loads_doc,
     )
+    # Symmetric flight (no side velocity, roll rate or lateral cyclic: the longitudinal trim
+    # and derivatives) drops every term in mu_y, p and A1: the in-plane loads lose about 60%
+    # of their operations.
+    sym = {muy: 0, p: 0, A1: 0}
+    sym_doc = "The same for symmetric flight, mu_y = p = A1 = 0."
+    flap_sym_src = emit(
+        "flap_harmonics_symmetric",
+        "mux, q, th0, tw, B1",
+        [sp.expand(e.subs(sym)) for row in H for e in row]
+        + [sp.expand(e.subs(sym)) for e in h0 + h_lam],
+        sym_doc,
+    )
+    thrust_sym_src = emit(
+        "thrust_terms_symmetric",
+        "mux, q, th0, tw, B1",
+        [sp.expand(e.subs(sym)) for e in [T_rest, T_lam, *T_flap]],
+        sym_doc,
+    )
+    loads_sym_src = emit(
+        "inplane_loads_symmetric",
+        "mux, lam, q, th0, tw, B1, a0, a1, b1, dla",
+        [sp.expand(e.subs(sym)) for e in [FX, FY, FQ]],
+        sym_doc,
+    )
+    sources = [flap_src, thrust_src, loads_src, flap_sym_src, thrust_sym_src, loads_sym_src]
     header = (
         '"""Closed forms of the main rotor\'s blade-element integrals (generated; do not edit).\n\n'
         "Written by ``tools/derive_rotor.py`` from the model documented in ``jaxheli/rotor.py``\n"
@@ -127,7 +152,7 @@ def main() -> None:
         "# fmt: off\n"
     )
     out = Path(__file__).resolve().parents[1] / "jaxheli" / "_rotor_closed_form.py"
-    out.write_text(header + "\n\n" + "\n\n\n".join([flap_src, thrust_src, loads_src]) + "\n")
+    out.write_text(header + "\n\n" + "\n\n\n".join(sources) + "\n")
     print(f"wrote {out}")
 
 
