@@ -101,8 +101,8 @@ def state_and_control_jacobians(loads, n_states: int, n_controls: int, dtype):
     Two forward-mode Jacobians, one with a tangent per state, one per control, rather than one
     of ``n_states + n_controls`` tangents: under ``vmap`` XLA on CPU runs the narrower tangent
     arrays faster (bo105, 10^4 points, one core: the longitudinal pipeline 11.7-12.0 -> 10.0-10.2
-    us a point, the coupled one 36.9 -> 34.7), and a caller that uses only the state columns
-    needs only the first.
+    us a point, the coupled one 36.9 -> 34.7). Splitting the trim's Newton Jacobian the same
+    way was measured slower (inside the solver's ``while_loop``), so it stays one ``jacfwd``.
     """
     states0, controls0 = jnp.zeros(n_states, dtype=dtype), jnp.zeros(n_controls, dtype=dtype)
     return (
