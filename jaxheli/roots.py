@@ -16,8 +16,9 @@ roots have an imaginary part of exactly 0). Three backends, ``method=``:
 * ``"closed"``: pure XLA for ``n <= 4``: the characteristic polynomial from the sums of the
   principal minors (exactly invariant under balancing, so none is done), solved in closed
   form (quadratic, Cardano, Ferrari; real arithmetic) and polished by two Aberth steps;
-  straight-line code on the entries, its derivative too (batched, about 0.3 us a 4x4 matrix on
-  a 2-core CPU, 7-8x faster than batched ``numpy.linalg.eigvals``; ``benchmarks/roots.py``).
+  straight-line code on the entries, its derivative too (batched, about 0.2 us a 4x4 matrix
+  at 10^5 on a 2-core CPU, 10-12x faster than batched ``numpy.linalg.eigvals``;
+  ``benchmarks/roots.py``).
 
 In float32 both pure-XLA backends work on ``A / s``, ``s`` the power of two nearest below
 ``max |a_ij|`` (exact), and scale the roots back: the polynomial's coefficients of ``A`` itself
