@@ -11,11 +11,17 @@ back as NumPy arrays with named axes (:class:`SweepResult`).
 The compiled program takes the helicopter's and the flight's leaves as one base vector and,
 per point, only the values of the leaves the swept parameters touch (derived parameters such as
 ``tailplane.volume_ratio`` are converted to stored leaves on the host by ``with_params``), padded
-to at least four columns. So one compilation serves every chunk of a sweep and every sweep of the
-same function over up to four parameters (speed included) of helicopters of the same layout
-(blade count, rotation direction and name are static); only the chunk size, the number of
-parameters (by powers of two) and the devices recompile. Chunk sizes are powers of two (times the
-number of devices), at least :data:`MIN_CHUNK` when the budget allows, so small sweeps share one.
+to at least four columns. A sweep that fits in one chunk runs a program that takes which leaves
+are swept as an argument, so it serves every small sweep of the same function over up to four
+parameters (speed included) of helicopters of the same layout (blade count, rotation direction
+and name are static): only the chunk size, the number of parameters (by powers of two) and the
+devices recompile. A sweep of several chunks, where run time dominates, compiles a program
+specialised to its swept leaves (``info["specialised"]``): only those vary along the batch, so
+what depends on the others alone is computed once per chunk, not once per point (measured on a
+2-core CPU, longitudinal roots at 8192 points a chunk: about 15% faster a point). Both give the
+same numbers. Chunk sizes are powers of two (times the number of devices), at least
+:data:`MIN_CHUNK` when the budget allows, so small sweeps share one, and on a CPU at most
+:data:`CPU_MAX_CHUNK` per device.
 
 **Validity.** Every point gets a reason code, computed inside the compiled program
 (:func:`jaxheli.validity.point_code`: failed trim, non-finite output, advance ratio beyond 0.5
@@ -84,6 +90,11 @@ DEFAULT_MEMORY_BUDGET = 1 << 30
 TEMP_BYTES_PER_POINT = 16 * 1024
 #: Smallest chunk the budget rule picks (points), so that small sweeps share one compilation.
 MIN_CHUNK = 256
+#: Largest chunk per device on a CPU (points). Measured (2-core CPU, longitudinal roots of
+#: generic_hingeless, 4 x 10^5 points, chunk sizes timed alternately in one process): 230k /
+#: 224k / 205k points/s at 8192 / 16384 / 32768, 147k at 65536, against 207k at 4096:
+#: beyond this the temporaries of a chunk outgrow the caches. GPUs want large batches: no cap.
+CPU_MAX_CHUNK = 8192
 #: Chunks in flight at once: the next chunk is dispatched before the last one is copied back.
 PIPELINE_DEPTH = 2
 #: Axis name of the ``speeds`` argument (m/s) and of scattered (random, LHS) points.
@@ -491,16 +502,27 @@ def _mesh(devices) -> Mesh:
     return Mesh(np.array(devs), ("batch",))
 
 
-def _program(fn, treedef, mesh: Mesh):
+def _program(fn, treedef, mesh: Mesh, columns: tuple[int, ...] | None = None):
     """``jit`` of: for each row of ``vals`` (``(C, K)``), the base leaves (``(L + 1,)``, the
     last a spare slot) with entries ``idx`` (``(K,)``) replaced by the row, rebuilt into
     ``(heli, flight)`` and passed to ``fn``; split over ``mesh`` along the rows. Returns
-    ``(outputs, reason codes)`` (:func:`jaxheli.validity.point_code`, int32 per row)."""
+    ``(outputs, reason codes)`` (:func:`jaxheli.validity.point_code`, int32 per row).
+
+    ``columns`` (static leaf indices: the ``idx`` of every call) specialises the program to
+    one set of swept leaves: then only those leaves vary along the batch, the others stay
+    scalars, so what depends on them alone is computed once per chunk, not once per point.
+    """
     n_leaves = treedef.num_leaves
 
     def point(base, row, idx):
-        leaves = base.at[idx].set(row)
-        heli, flight = jax.tree.unflatten(treedef, list(leaves[:n_leaves]))
+        if columns is None:
+            leaves = list(base.at[idx].set(row)[:n_leaves])
+        else:
+            leaves = [base[i] for i in range(n_leaves)]
+            for j, i in enumerate(columns):
+                if i < n_leaves:  # not a padding column (the spare slot)
+                    leaves[i] = row[j]
+        heli, flight = jax.tree.unflatten(treedef, leaves)
         out = fn(heli, flight)
         return out, point_code(heli, flight, out)
 
@@ -518,10 +540,11 @@ def _program(fn, treedef, mesh: Mesh):
     return jax.jit(chunk)
 
 
-def _compile(fn, treedef, mesh: Mesh, args):
+def _compile(fn, treedef, mesh: Mesh, args, columns: tuple[int, ...] | None = None):
     key = (
         fn,
         treedef,
+        columns,
         tuple(d.id for d in mesh.devices.flat),
         tuple((np.shape(x), np.dtype(x.dtype).str) for x in args),
     )
@@ -530,7 +553,7 @@ def _compile(fn, treedef, mesh: Mesh, args):
         _CACHE.move_to_end(key)
         return hit, 0.0
     t0 = time.perf_counter()
-    compiled = _program(fn, treedef, mesh).lower(*args).compile()
+    compiled = _program(fn, treedef, mesh, columns).lower(*args).compile()
     seconds = time.perf_counter() - t0
     _CACHE[key] = compiled
     while len(_CACHE) > _CACHE_SIZE:
@@ -573,17 +596,24 @@ def chunk_bytes_per_point(in_bytes: int, out_bytes: int, temp_bytes: int, n_para
 
 
 def choose_chunk_size(
-    n_points: int, per_point_bytes: int, budget_bytes: int, n_devices: int = 1
+    n_points: int,
+    per_point_bytes: int,
+    budget_bytes: int,
+    n_devices: int = 1,
+    max_per_device: int | None = None,
 ) -> int:
     """The chunk size for ``n_points`` points of ``per_point_bytes`` each within
     ``budget_bytes``: ``n_devices`` times a power of two, at most the budget allows, at most
-    what ``n_points`` needs (but at least :data:`MIN_CHUNK` when the budget allows)."""
+    what ``n_points`` needs (but at least :data:`MIN_CHUNK` when the budget allows), at most
+    ``max_per_device`` per device (:data:`CPU_MAX_CHUNK` on CPUs) when given."""
     per_dev_fit = budget_bytes // max(per_point_bytes * n_devices, 1)
     if per_dev_fit < 1:
         raise ValueError(
             f"sweep: memory budget {budget_bytes:,} bytes is too small for one point on each of "
             f"{n_devices} device(s) ({per_point_bytes:,} bytes per point)"
         )
+    if max_per_device is not None:
+        per_dev_fit = min(per_dev_fit, max(int(max_per_device), 1))
     fit = 1 << (int(per_dev_fit).bit_length() - 1)  # power of two <= per_dev_fit
     need = max(math.ceil(n_points / n_devices), math.ceil(MIN_CHUNK / n_devices), 1)
     need = 1 << (need - 1).bit_length()  # power of two >= need
@@ -708,6 +738,8 @@ def sweep(
     out_bytes = _nbytes_per_point(out1) + 4  # + the int32 reason code
     result_bytes = n_points * (out_bytes + 1)  # + the valid mask
     temp_guess = _MEASURED.get(fn, TEMP_BYTES_PER_POINT)
+    on_cpu = all(d.platform == "cpu" for d in mesh.devices.flat)
+    cap = CPU_MAX_CHUNK if on_cpu else None
     chunk_budget = memory_budget_bytes - result_bytes
     if chunk_size is None:
         if chunk_budget <= 0:
@@ -717,7 +749,7 @@ def sweep(
                 f"{memory_budget_bytes:,}: raise the budget, return less from fn or sweep in parts"
             )
         per_point = chunk_bytes_per_point(in_bytes, out_bytes, temp_guess, len(names))
-        C = choose_chunk_size(n_points, per_point, chunk_budget, n_dev)
+        C = choose_chunk_size(n_points, per_point, chunk_budget, n_dev, cap)
     else:
         if isinstance(chunk_size, bool) or int(chunk_size) != chunk_size or chunk_size < 1:
             raise ValueError(f"sweep: chunk_size must be a positive integer, got {chunk_size!r}")
@@ -743,7 +775,10 @@ def sweep(
     compile_s = 0.0
     for _ in range(8):
         args0 = chunk_args(0, C)
-        compiled, secs = _compile(fn, treedef, mesh, args0)
+        # One chunk: the program shared by every sweep of fn over up to K parameters (compile
+        # time dominates). Several: one specialised to these parameters (run time dominates).
+        specialised = tuple(int(i) for i in idx_vec) if n_points > C else None
+        compiled, secs = _compile(fn, treedef, mesh, args0, specialised)
         compile_s += secs
         stats = _memory_stats(compiled)
         if stats is None:
@@ -755,7 +790,7 @@ def sweep(
         per_point = chunk_bytes_per_point(in_bytes, out_bytes, temp_pp, len(names))
         if C * per_point <= chunk_budget or C <= n_dev:
             break
-        C = choose_chunk_size(n_points, per_point, chunk_budget, n_dev)
+        C = choose_chunk_size(n_points, per_point, chunk_budget, n_dev, cap)
 
     n_chunks = math.ceil(n_points / C)
     out_leaves, out_treedef = jax.tree.flatten(out1)
@@ -811,6 +846,7 @@ def sweep(
         "n_points": n_points,
         "chunk_size": C,
         "n_chunks": n_chunks,
+        "specialised": specialised is not None,
         "padded_points": n_chunks * C - n_points,
         "devices": [str(d) for d in mesh.devices.flat],
         "n_devices": n_dev,

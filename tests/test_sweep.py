@@ -138,6 +138,9 @@ def test_chunked_equals_unchunked(grid):
     assert chunked.info["chunk_size"] == 7 and chunked.info["n_chunks"] == 37
     assert chunked.info["padded_points"] == 37 * 7 - 255
     assert grid.info["n_chunks"] == 1
+    # One chunk runs the program shared by small sweeps, several one specialised to the swept
+    # leaves: the same numbers, bit for bit.
+    assert not grid.info["specialised"] and chunked.info["specialised"]
     for key in ("roots", "lambda_beta", "volume_ratio", "nan_above_70"):
         np.testing.assert_array_equal(chunked[key], grid[key])
     np.testing.assert_array_equal(chunked.valid, grid.valid)
@@ -148,6 +151,11 @@ def test_choose_chunk_size():
     assert S.choose_chunk_size(10, 1000, 10**9) == S.MIN_CHUNK  # small sweeps share one size
     assert S.choose_chunk_size(10**6, 1000, 10**7, n_devices=4) == 4 * 2048
     assert S.choose_chunk_size(1000, 1000, 10**9, n_devices=3) == 3 * 512
+    # The CPU cap, per device: below what the budget allows, never above what it allows.
+    assert S.choose_chunk_size(10**7, 1000, 10**9, max_per_device=S.CPU_MAX_CHUNK) == 8192
+    assert S.choose_chunk_size(10**7, 1000, 10**9, 4, S.CPU_MAX_CHUNK) == 4 * 8192
+    assert S.choose_chunk_size(10**7, 1000, 10**9, max_per_device=5000) == 4096
+    assert S.choose_chunk_size(10**7, 1000, 10**6, max_per_device=S.CPU_MAX_CHUNK) == 512
     with pytest.raises(ValueError, match="too small"):
         S.choose_chunk_size(100, 1000, 999)
 
