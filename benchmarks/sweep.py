@@ -4,7 +4,8 @@ Each configuration runs in a fresh Python process (so that its peak RSS is its o
 ``XLA_FLAGS=--xla_force_host_platform_device_count=4`` can be set before JAX starts): a grid of
 speed x hub stiffness of ``generic_hingeless``, ``fn = roots(longitudinal(heli, flight).A,
 "closed")`` plus the trim's ``converged`` flag (trim + derivatives + roots per point), chunked
-from the default 1 GiB memory budget, float64. Reported per configuration: compile time, run
+from the default 1 GiB memory budget, float64 (``--precision float32`` or ``both``: float32
+too, its roots compared with float64's). Reported per configuration: compile time, run
 time (all chunks, compile excluded), points per second, chunk size and count, the process's peak RSS
 (``VmHWM`` of ``/proc/self/status``: interpreter, JAX, the XLA compiler and the sweep together;
 not ``ru_maxrss``, which on Linux keeps the parent's peak across fork and exec), the sweep's own
@@ -77,14 +78,15 @@ def peak_rss_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
-def worker(n: int, sample_path: str | None, budget: int | None) -> dict:
-    """Run one sweep in this process; return its figures (JSON-ready)."""
+def worker(n: int, sample_path: str | None, budget: int | None, precision: str = "float64") -> dict:
+    """Run one sweep in this process in ``precision`` (``"float64"`` or ``"float32"``);
+    return its figures (JSON-ready)."""
     import time
 
     import jax
     import numpy as np
 
-    jax.config.update("jax_enable_x64", True)
+    jax.config.update("jax_enable_x64", precision == "float64")
     import jaxheli
     from jaxheli.sweep import DEFAULT_MEMORY_BUDGET, sweep
 
@@ -109,6 +111,7 @@ def worker(n: int, sample_path: str | None, budget: int | None) -> dict:
         np.save(sample_path, flat)
     return {
         "n_points": res.n_points,
+        "precision": precision,
         "grid": list(res.shape),
         "devices": info["n_devices"],
         "device_kind": jax.devices()[0].device_kind,
@@ -128,7 +131,13 @@ def worker(n: int, sample_path: str | None, budget: int | None) -> dict:
     }
 
 
-def run_config(n: int, devices: int, sample_path: str | None, timeout: float = 3600) -> dict:
+def run_config(
+    n: int,
+    devices: int,
+    sample_path: str | None,
+    timeout: float = 3600,
+    precision: str = "float64",
+) -> dict:
     """:func:`worker` in a fresh process with ``devices`` forced host devices."""
     env = dict(os.environ, PYTHONPATH=str(ROOT), JAX_PLATFORMS="cpu")
     flags = env.get("XLA_FLAGS", "")
@@ -138,7 +147,7 @@ def run_config(n: int, devices: int, sample_path: str | None, timeout: float = 3
         f"""
         import json, sys
         from benchmarks.sweep import worker
-        print("RESULT " + json.dumps(worker({n}, {sample_path!r}, None)))
+        print("RESULT " + json.dumps(worker({n}, {sample_path!r}, None, {precision!r})))
         """
     )
     proc = subprocess.run(
@@ -180,14 +189,15 @@ def _load() -> list[float] | None:
 
 def format_results(res: dict) -> str:
     lines = [
-        f"sweep benchmark: {res['helicopter']}, {res['function']}, float64",
-        f"{'points':>10} {'dev':>4} {'chunk':>7} {'chunks':>6} {'compile':>8} {'run':>8} "
-        f"{'points/s':>10} {'us/pt':>7} {'peak RSS':>9} {'estimate':>9} {'invalid':>7} "
-        f"{'load (1 min, before/after)':>26}",
+        f"sweep benchmark: {res['helicopter']}, {res['function']}",
+        f"{'points':>10} {'precision':>9} {'dev':>4} {'chunk':>7} {'chunks':>6} {'compile':>8} "
+        f"{'run':>8} {'points/s':>10} {'us/pt':>7} {'peak RSS':>9} {'estimate':>9} "
+        f"{'invalid':>7} {'load (1 min, before/after)':>26}",
     ]
     for r in res["runs"]:
         lines.append(
-            f"{r['n_points']:>10,} {r['devices']:>4} {r['chunk_size']:>7} {r['n_chunks']:>6} "
+            f"{r['n_points']:>10,} {r.get('precision', 'float64'):>9} {r['devices']:>4} "
+            f"{r['chunk_size']:>7} {r['n_chunks']:>6} "
             f"{r['compile_s']:>7.1f}s {r['run_s']:>7.1f}s {r['points_per_s']:>10,.0f} "
             f"{r['us_per_point']:>7.1f} {r['peak_rss_bytes'] / 2**20:>7.0f}MB "
             f"{r['sweep_estimate_bytes'] / 2**20:>7.0f}MB {r['invalid_points']:>7} "
@@ -195,8 +205,15 @@ def format_results(res: dict) -> str:
         )
     for c in res["comparisons"]:
         lines.append(
-            f"{c['n_points']:,} points, {c['devices']} devices vs 1: max |difference| of the "
-            f"first {c['compared']} points' roots = {c['max_abs_diff']:.3g}"
+            f"{c['n_points']:,} points, {c.get('precision', 'float64')}, {c['devices']} devices "
+            f"vs 1: max |difference| of the first {c['compared']} points' roots = "
+            f"{c['max_abs_diff']:.3g}"
+        )
+    for c in res.get("precision_comparisons", []):
+        lines.append(
+            f"{c['n_points']:,} points, float32 vs float64 (1 device): max |difference| / "
+            f"max(|root|, 0.05 1/s) of the first {c['compared']} points' sorted roots = "
+            f"{c['max_rel_diff']:.3g}"
         )
     return "\n".join(lines)
 
@@ -205,9 +222,14 @@ def _fmt_load(load) -> str:
     return f"{load[0]:.1f}" if load else "?"
 
 
-def main(quick: bool = False, out: str | Path | None = DEFAULT_OUT, sizes=None) -> dict:
-    """Run the benchmark (``quick``: 4096 points), print a table, write JSON to ``out``
-    (None: do not write) atomically; return the results."""
+def main(
+    quick: bool = False,
+    out: str | Path | None = DEFAULT_OUT,
+    sizes=None,
+    precisions: tuple[str, ...] = ("float64",),
+) -> dict:
+    """Run the benchmark (``quick``: 4096 points) in each of ``precisions``, print a table,
+    write JSON to ``out`` (None: do not write) atomically; return the results."""
     import numpy as np
 
     sizes = (QUICK_SIZES if quick else SIZES) if sizes is None else tuple(int(s) for s in sizes)
@@ -222,29 +244,45 @@ def main(quick: bool = False, out: str | Path | None = DEFAULT_OUT, sizes=None) 
         "runs": [],
         "comparisons": [],
     }
+    results["precision_comparisons"] = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             samples = {}
-            for d in DEVICE_COUNTS:
-                path = str(Path(tmp) / f"roots_{n}_{d}.npy")
-                load_before = _load()
-                row = run_config(n, d, path)
-                row["load_average_before"], row["load_average_after"] = load_before, _load()
-                results["runs"].append(row)
-                samples[d] = np.load(path)
-                print(
-                    f"  sweep {n:>10,} points on {d} device(s): {row['points_per_s']:,.0f} "
-                    f"points/s, peak RSS {row['peak_rss_bytes'] / 2**20:.0f} MB",
-                    file=sys.stderr,
-                )
-            for d in DEVICE_COUNTS[1:]:
-                diff = np.abs(samples[d] - samples[DEVICE_COUNTS[0]])
-                results["comparisons"].append(
+            for precision in precisions:
+                for d in DEVICE_COUNTS:
+                    path = str(Path(tmp) / f"roots_{n}_{precision}_{d}.npy")
+                    load_before = _load()
+                    row = run_config(n, d, path, precision=precision)
+                    row["load_average_before"], row["load_average_after"] = load_before, _load()
+                    results["runs"].append(row)
+                    samples[precision, d] = np.load(path)
+                    print(
+                        f"  sweep {n:>10,} points, {precision}, on {d} device(s): "
+                        f"{row['points_per_s']:,.0f} points/s, "
+                        f"peak RSS {row['peak_rss_bytes'] / 2**20:.0f} MB",
+                        file=sys.stderr,
+                    )
+                one = samples[precision, DEVICE_COUNTS[0]]
+                for d in DEVICE_COUNTS[1:]:
+                    diff = np.abs(samples[precision, d] - one)
+                    results["comparisons"].append(
+                        {
+                            "n_points": n,
+                            "precision": precision,
+                            "devices": d,
+                            "compared": int(len(diff)),
+                            "max_abs_diff": float(np.nanmax(diff)) if diff.size else 0.0,
+                        }
+                    )
+            if {"float32", "float64"} <= set(precisions):
+                r64 = np.sort(samples["float64", DEVICE_COUNTS[0]], axis=-1)
+                r32 = np.sort(samples["float32", DEVICE_COUNTS[0]].astype(r64.dtype), axis=-1)
+                rel = np.abs(r32 - r64) / np.maximum(np.abs(r64), 0.05)
+                results["precision_comparisons"].append(
                     {
                         "n_points": n,
-                        "devices": d,
-                        "compared": int(len(diff)),
-                        "max_abs_diff": float(np.nanmax(diff)) if diff.size else 0.0,
+                        "compared": int(len(rel)),
+                        "max_rel_diff": float(np.nanmax(rel)) if rel.size else 0.0,
                     }
                 )
     print(format_results(results))
@@ -265,8 +303,13 @@ def cli(argv=None) -> int:
         "--sizes", type=lambda s: [int(float(x)) for x in s.split(",")], default=None,
         help="comma list of sweep sizes, e.g. 1e6,1e7 (default 1e6; --quick 4096)",
     )  # fmt: skip
+    p.add_argument(
+        "--precision", choices=("float64", "float32", "both"), default="float64",
+        help="float64 (default), float32, or both (float32 roots compared with float64's)",
+    )  # fmt: skip
     args = p.parse_args(argv)
-    main(quick=args.quick, out=args.out, sizes=args.sizes)
+    precisions = ("float64", "float32") if args.precision == "both" else (args.precision,)
+    main(quick=args.quick, out=args.out, sizes=args.sizes, precisions=precisions)
     return 0
 
 
