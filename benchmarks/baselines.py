@@ -50,7 +50,6 @@ GRADIENT_SPEEDS_KT = (0, 20, 40, 60, 80, 100, 120, 140)
 SCALING = (100, 1_000, 10_000, 100_000)  # direct jit(vmap); 10^6+ through jaxheli.sweep
 SWEEP_SIZES = (1_000_000,)
 BIG_SWEEP_SIZES = (10_000_000,)
-SWEEP_CHUNK = 16_384  # points per compiled chunk of jaxheli.sweep (about 110 MB of temporaries)
 
 
 def _loadavg():
@@ -273,21 +272,18 @@ def library_batches(heli, sizes, repeats: int = 3, fn=_lon_pipeline, keep=None) 
 
 
 def library_sweep(heli, n: int) -> dict:
-    """``jaxheli.sweep`` over ``n`` speeds (chunked, memory-bounded); compile excluded."""
+    """``jaxheli.sweep`` over ``n`` speeds (chunked from its default memory budget); the run
+    time of its chunks as the sweep reports it, its compilation (a program specialised to the
+    sweep, compiled on its first chunk) apart."""
     import jaxheli
 
     v = speeds(n)
-    t = time.perf_counter()
-    # the first call compiles the chunk; the timed one reuses it
-    jaxheli.sweep(_lon_pipeline, heli, speeds=v[:SWEEP_CHUNK], chunk_size=SWEEP_CHUNK)
-    warm = time.perf_counter() - t
-    t = time.perf_counter()
-    res = jaxheli.sweep(_lon_pipeline, heli, speeds=v, chunk_size=SWEEP_CHUNK)
-    run = time.perf_counter() - t
+    res = jaxheli.sweep(_lon_pipeline, heli, speeds=v)
+    run, compile_s = res.info["run_s"], res.info["compile_s"]
     row = {
         "batch": n,
         "via": "jaxheli.sweep",
-        "first_small_call_s": warm,
+        "compile_s": compile_s,
         "best_s": run,
         "us_per_point": 1e6 * run / n,
         "points_per_s": n / run,

@@ -168,12 +168,12 @@ def run(dry: bool, budget_s: float, out: Path | None, only=None) -> dict:
         from benchmarks.baselines import speeds
 
         v = speeds(n_sweep)
-        jaxheli.sweep(fn, heli, speeds=v[: min(n_sweep, 65536)], devices=[device])
-        t = time.perf_counter()
+        # The sweep times its chunks itself, its compilation (on the first chunk) apart.
         r = jaxheli.sweep(fn, heli, speeds=v, devices=[device])
-        dt = time.perf_counter() - t
+        dt = r.info["run_s"]
         return {
             "points": n_sweep,
+            "compile_s": r.info["compile_s"],
             "s": dt,
             "us_per_point": 1e6 * dt / n_sweep,
             "points_per_s": n_sweep / dt,
