@@ -608,7 +608,7 @@ def format_results(res: dict) -> str:
         + ", ".join(
             f"{q['batch']:,}: {q['trace_lower_s'] + q['compile_s']:.1f} s"
             for q in res["library"]
-            if "compile_s" in q
+            if "trace_lower_s" in q  # the jit(vmap) batches; the sweeps' rows have their own
         )
     )
     fl = res["flattening"]
@@ -668,11 +668,12 @@ def format_results(res: dict) -> str:
 def main(quick: bool = False, out: str | Path | None = DEFAULT_OUT, big: bool = False) -> dict:
     """Run, print the table, write JSON to ``out`` (None: do not write); return the results."""
     res = run(quick=quick, big=big)
-    print(format_results(res))
-    if out is not None:
+    if out is not None:  # first: a long run's numbers survive a failure to print them
         from jaxheli.io import atomic_write_text
 
         atomic_write_text(Path(out), json.dumps(res, indent=2) + "\n")
+    print(format_results(res))
+    if out is not None:
         print(f"wrote {out}")
     return res
 
