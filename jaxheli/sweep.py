@@ -91,9 +91,10 @@ TEMP_BYTES_PER_POINT = 16 * 1024
 #: Smallest chunk the budget rule picks (points), so that small sweeps share one compilation.
 MIN_CHUNK = 256
 #: Largest chunk per device on a CPU (points). Measured (2-core CPU, longitudinal roots of
-#: generic_hingeless, 4 x 10^5 points, chunk sizes timed alternately in one process): 230k /
-#: 224k / 205k points/s at 8192 / 16384 / 32768, 147k at 65536, against 207k at 4096:
-#: beyond this the temporaries of a chunk outgrow the caches. GPUs want large batches: no cap.
+#: generic_hingeless, chunk sizes timed alternately in one process, best of 2-3 sweeps):
+#: 2 x 10^5 points at 206k / 208k / 204k / 147k points/s with chunks of 4096 / 8192 / 16384 /
+#: 65536; 4 x 10^5 points at 230k / 224k / 205k with 8192 / 16384 / 32768. Larger chunks'
+#: temporaries outgrow the caches. GPUs want large batches: no cap there.
 CPU_MAX_CHUNK = 8192
 #: Chunks in flight at once: the next chunk is dispatched before the last one is copied back.
 PIPELINE_DEPTH = 2
