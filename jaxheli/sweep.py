@@ -18,8 +18,9 @@ and name are static): only the chunk size, the number of parameters (by powers o
 devices recompile. A sweep of several chunks, where run time dominates, compiles a program
 specialised to its swept leaves (``info["specialised"]``): only those vary along the batch, so
 what depends on the others alone is computed once per chunk, not once per point (measured on a
-2-core CPU, longitudinal roots at 8192 points a chunk: about 15% faster a point). Both give the
-same numbers. Chunk sizes are powers of two (times the number of devices), at least
+2-core CPU, longitudinal roots at 8192 points a chunk: 12-14% less time a point). The two agree
+to rounding (the tests' cheap function bit for bit, the longitudinal roots to 5e-14 1/s,
+measured). Chunk sizes are powers of two (times the number of devices), at least
 :data:`MIN_CHUNK` when the budget allows, so small sweeps share one, and on a CPU at most
 :data:`CPU_MAX_CHUNK` per device.
 
