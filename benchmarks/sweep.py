@@ -13,9 +13,11 @@ estimate of its memory (results + chunks in flight) and the machine's load avera
 after (other jobs on a shared 2-core machine change the timings by up to 2x). The 4-device
 results are compared with the 1-device ones on the first points.
 
-Sizes: ``--quick`` 4096 points; default 10^6 (this 2-core CPU does about 1-2 x 10^4 points/s, so
-about a minute per configuration); ``--sizes 1e7`` for 10^7 (about ten minutes per
-configuration here). ``python -m benchmarks.sweep [--quick] [--out PATH]``.
+Sizes: ``--quick`` 4096 points; default 10^6 (this 2-core CPU does about 1.7-2.6 x 10^5 points/s
+in float64, 3.5-4.9 x 10^5 in float32, so about 20 s per configuration with the compilation);
+``--sizes 1e7`` for 10^7 (about a minute per configuration here).
+``python -m benchmarks.sweep [--quick] [--sizes 1e6,1e7] [--precision float64|float32|both]
+[--out PATH]``.
 """
 
 from __future__ import annotations
