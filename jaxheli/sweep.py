@@ -510,9 +510,10 @@ def _program(fn, treedef, mesh: Mesh, columns: tuple[int, ...] | None = None):
     ``(heli, flight)`` and passed to ``fn``; split over ``mesh`` along the rows. Returns
     ``(outputs, reason codes)`` (:func:`jaxheli.validity.point_code`, int32 per row).
 
-    ``columns`` (static leaf indices: the ``idx`` of every call) specialises the program to
-    one set of swept leaves: then only those leaves vary along the batch, the others stay
-    scalars, so what depends on them alone is computed once per chunk, not once per point.
+    ``columns`` (static leaf indices: the unpadded start of the ``idx`` of every call)
+    specialises the program to one set of swept leaves: then only those leaves vary along the
+    batch, the others stay scalars, so what depends on them alone is computed once per chunk,
+    not once per point.
     """
     n_leaves = treedef.num_leaves
 
@@ -522,8 +523,7 @@ def _program(fn, treedef, mesh: Mesh, columns: tuple[int, ...] | None = None):
         else:
             leaves = [base[i] for i in range(n_leaves)]
             for j, i in enumerate(columns):
-                if i < n_leaves:  # not a padding column (the spare slot)
-                    leaves[i] = row[j]
+                leaves[i] = row[j]
         heli, flight = jax.tree.unflatten(treedef, leaves)
         out = fn(heli, flight)
         return out, point_code(heli, flight, out)
@@ -779,7 +779,7 @@ def sweep(
         args0 = chunk_args(0, C)
         # One chunk: the program shared by every sweep of fn over up to K parameters (compile
         # time dominates). Several: one specialised to these parameters (run time dominates).
-        specialised = tuple(int(i) for i in idx_vec) if n_points > C else None
+        specialised = tuple(columns) if n_points > C else None
         compiled, secs = _compile(fn, treedef, mesh, args0, specialised)
         compile_s += secs
         stats = _memory_stats(compiled)
