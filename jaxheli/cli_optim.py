@@ -132,8 +132,6 @@ def build_problem(args):
                 f"bad --gains {args.gains!r}: available are none, {', '.join(GAIN_PRESETS)}"
             )
         gains_model, gains = optim.Gains.preset(args.gains, scheduled=args.schedule)
-        if gains_model not in optim.model_names():
-            raise InputError(f"--gains {args.gains}: the {gains_model} model is not available")
         if model is not None and model != gains_model:
             raise InputError(f"--gains {args.gains} is for the {gains_model} model, not {model}")
         model = gains_model

@@ -16,9 +16,9 @@ derivatives and eigenvalues::
     result = optim.place_roots(heli, space, goal, starts=4)
     print(result.summary())
 
-Conventions: SI units, roots in 1/s, gains ``u = K x`` with ``A_cl = A + B K``; the longitudinal
-model (state ``u, w, q, theta``; inputs ``B1, theta0``) is the one available now
-(:mod:`optim.models` for adding the lateral and coupled models).
+Conventions: SI units, roots in 1/s, gains ``u = K x`` with ``A_cl = A + B K``; the model is the
+longitudinal one (state ``u, w, q, theta``; inputs ``B1, theta0``) unless ``model=`` names the
+lateral or coupled one (:mod:`optim.models`).
 """
 
 from optim.design import GAIN_PRESETS, Design, DesignSpace, Gains, Param, stack

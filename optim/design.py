@@ -48,8 +48,7 @@ _EDGE = 1e-6
 #: ``lon-full``: every longitudinal state to both longitudinal controls.
 #: ``lat``: roll attitude and rate to lateral cyclic, yaw rate to pedal (lateral model);
 #: ``coupled``: all three loops on the coupled model (``B1 = k_theta theta + k_q q``,
-#: ``A1 = k_phi phi + k_p p``, ``theta_t = k_r r``, MODEL.md 8). The last two need the
-#: lateral/coupled models of the library (:mod:`optim.models`).
+#: ``A1 = k_phi phi + k_p p``, ``theta_t = k_r r``, MODEL.md 8).
 GAIN_PRESETS: dict[str, tuple[str, dict[str, tuple[str, ...]]]] = {
     "lon": ("longitudinal", {"B1": ("theta", "q")}),
     "lon-full": (

@@ -37,7 +37,6 @@ divided by its scale so that the terms are comparable: ``zeta_scale`` (0.1) for 
 flapping bound), 0.1 for control margins; the temperature is ``softness`` (0.1) times the scale.
 Target roots are matched by :func:`jaxheli.objectives.coefficient_distance` (characteristic
 polynomial coefficients in units of the targets' largest ``|root|``; no pairing of roots).
-Where :mod:`jaxheli.objectives` is missing, equivalent local definitions are used.
 """
 
 from __future__ import annotations
@@ -52,13 +51,20 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxheli.flight import KNOT, Flight
+from jaxheli.objectives import (
+    coefficient_distance,
+    damping_penalty,
+    frequency_penalty,
+    real_part_penalty,
+    soft_hinge,
+)
 from jaxheli.roots import characteristic_polynomial, damping_ratio, natural_frequency, roots
 from optim.models import ModelPoint, get_model
 
 #: Default control limits, max |trimmed value| in rad (typical full authority ranges of a
 #: Bramwell-type helicopter, not data of any aircraft): root collective theta0 20 deg,
-#: longitudinal cyclic B1 12 deg; lateral cyclic A1 8 deg and pedal theta_t 25 deg are for
-#: the lateral model when it lands.
+#: longitudinal cyclic B1 12 deg; lateral cyclic A1 8 deg and pedal theta_t 25 deg (checked with
+#: the lateral and coupled models, whose trim is the full one).
 DEFAULT_CONTROL_LIMITS: dict[str, float] = {
     "theta0": math.radians(20.0),
     "B1": math.radians(12.0),
@@ -77,70 +83,10 @@ FEASIBILITY_TOL = 1e-9
 
 
 # --------------------------------------------------------------------------- penalties
-try:
-    from jaxheli import objectives as _objectives
-except ImportError:  # pragma: no cover - a library without jaxheli.objectives
-    _objectives = None
-
-
-def soft_hinge(v, temperature):
-    """Smooth ``max(v, 0)``: ``t softplus(v / t)`` (:func:`jaxheli.objectives.soft_hinge`)."""
-    if _objectives is not None:
-        return _objectives.soft_hinge(v, temperature)
-    return temperature * jax.nn.softplus(v / temperature)
-
-
+# The penalties themselves are the library's (jaxheli.objectives): one definition each.
 def smooth_abs(x, eps=1e-8):
     """``sqrt(x^2 + eps^2)``: |x| with a finite gradient at 0."""
     return jnp.sqrt(x * x + eps * eps)
-
-
-def _sum_hinge(margin, temperature, weights=None):
-    p = soft_hinge(-margin, temperature)
-    if weights is not None:
-        p = p * weights
-    return jnp.sum(p, axis=-1)
-
-
-def damping_penalty(lam, zeta_min, temperature):
-    """``sum_i soft_hinge(zeta_min - zeta_i)`` (:func:`jaxheli.objectives.damping_penalty`)."""
-    if _objectives is not None:
-        return _objectives.damping_penalty(lam, zeta_min, temperature)
-    return _sum_hinge(damping_ratio(lam) - zeta_min, temperature)
-
-
-def real_part_penalty(lam, sigma_min, temperature):
-    """``sum_i soft_hinge(Re(lambda_i) + sigma_min)`` (the library's ``real_part_penalty``)."""
-    if _objectives is not None:
-        return _objectives.real_part_penalty(lam, sigma_min, temperature)
-    return _sum_hinge(-sigma_min - lam.real, temperature)
-
-
-def frequency_penalty(lam, omega_min=None, omega_max=None, temperature=0.02, weights=None):
-    """``sum_i w_i [soft_hinge(omega_min - |lambda_i|) + soft_hinge(|lambda_i| - omega_max)]``
-    (the library's ``frequency_penalty``; a ``None`` bound is off)."""
-    if _objectives is not None:
-        return _objectives.frequency_penalty(lam, omega_min, omega_max, temperature, weights)
-    wn = natural_frequency(lam)
-    total = jnp.zeros_like(jnp.sum(wn, axis=-1))
-    if omega_min is not None:
-        total = total + _sum_hinge(wn - omega_min, temperature, weights)
-    if omega_max is not None:
-        total = total + _sum_hinge(omega_max - wn, temperature, weights)
-    return total
-
-
-def coefficient_distance(A, target_roots):
-    """Characteristic polynomial of ``A`` against the target roots' polynomial,
-    ``sum_k |(c_k - c_k*) / scale^k|^2`` with ``scale`` the targets' largest |root|
-    (:func:`jaxheli.objectives.coefficient_distance`)."""
-    if _objectives is not None:
-        return _objectives.coefficient_distance(A, target_roots)
-    target = jnp.real(jnp.poly(target_roots))
-    scale = jnp.maximum(jnp.max(jnp.abs(target_roots)), 1e-12)
-    c = characteristic_polynomial(A)
-    w = scale ** -jnp.arange(c.shape[-1], dtype=c.dtype)
-    return jnp.sum(((c - target) * w) ** 2, axis=-1)
 
 
 def oscillatory_weight(lam):

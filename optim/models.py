@@ -2,10 +2,11 @@
 
 A *model kind* says how to build the linear model ``dx/dt = A x + B u`` of a helicopter in a
 flight condition, and names its states, inputs and the trim controls whose margins are checked.
-Only the longitudinal model exists in :mod:`jaxheli` today (state ``(u, w, q, theta)`` in wind
-axes, inputs ``(B1, theta0)``, MODEL.md 1-2). The lateral and coupled models plug in with
-:func:`register_model` once the library has them; nothing else in :mod:`optim` is specific to
-the longitudinal model.
+Three are registered: ``longitudinal`` (``lon``: state ``(u, w, q, theta)`` in wind axes,
+inputs ``(B1, theta0)``, about the symmetric trim, MODEL.md 1-2), ``lateral`` (``lat``: state
+``(v, p, r, phi)``, inputs ``(A1, theta_t)``) and ``coupled`` (the eight states of both, all
+four inputs), the last two about the full trim and without the heading state. Others plug in
+with :func:`register_model`; nothing else in :mod:`optim` is specific to one model.
 
 Every model kind is reduced, per flight condition, to a :class:`ModelPoint`: the matrices,
 the trim controls (rad), whether the trim converged, and the flap-regressing bandwidth that
@@ -24,6 +25,7 @@ import jax.numpy as jnp
 import jaxheli
 from jaxheli.flight import Flight
 from jaxheli.helicopter import Helicopter
+from jaxheli.statespace import COUPLED_INPUTS, COUPLED_STATES, LATERAL_INPUTS, LATERAL_STATES
 
 
 class ModelPoint(NamedTuple):
@@ -96,17 +98,14 @@ def register_model(kind: ModelKind, *aliases: str) -> None:
 
 
 def get_model(name: str | ModelKind) -> ModelKind:
-    """The registered model kind ``name`` (``"longitudinal"`` or ``"lon"``)."""
+    """The registered model kind ``name`` (``"longitudinal"``/``"lon"``, ``"lateral"``/``"lat"``,
+    ``"coupled"``, or one added with :func:`register_model`)."""
     if isinstance(name, ModelKind):
         return name
     key = _ALIASES.get(name, name)
     if key not in _MODELS:
         known = sorted(set(_MODELS) | set(_ALIASES))
-        missing = {"lateral", "lat", "coupled"}
-        extra = (
-            " (the lateral and coupled models are not in jaxheli yet)" if name in missing else ""
-        )
-        raise ValueError(f"unknown model {name!r}: available are {', '.join(known)}{extra}")
+        raise ValueError(f"unknown model {name!r}: available are {', '.join(known)}")
     return _MODELS[key]
 
 
@@ -127,37 +126,33 @@ register_model(
 )
 
 
-# The lateral and coupled models, where the library has them (they were being added to
-# jaxheli while this package was written). Designs use them without the heading state psi,
-# whose root is zero in level flight and could never meet a root region. The trim is the full
-# one, so all four controls have margins.
-if hasattr(jaxheli, "lateral"):
+# The lateral and coupled models are used without the heading state psi (the last of the
+# library's states), whose root is zero in level flight and could never meet a root region.
+# Their trim is the full one, so all four controls have margins.
+def _lateral(heli, flight):
+    return jaxheli.lateral(heli, flight, heading=False)
 
-    def _lateral(heli, flight):
-        return jaxheli.lateral(heli, flight, heading=False)
 
-    register_model(
-        ModelKind(
-            name="lateral",
-            build=_lateral,
-            states=("v", "p", "r", "phi"),
-            inputs=("A1", "theta_t"),
-            controls=("theta0", "B1", "A1", "theta_t"),
-        ),
-        "lat",
-    )
+def _coupled(heli, flight):
+    return jaxheli.coupled(heli, flight, heading=False)
 
-if hasattr(jaxheli, "coupled"):
 
-    def _coupled(heli, flight):
-        return jaxheli.coupled(heli, flight, heading=False)
-
-    register_model(
-        ModelKind(
-            name="coupled",
-            build=_coupled,
-            states=("u", "w", "q", "theta", "v", "p", "r", "phi"),
-            inputs=("B1", "theta0", "A1", "theta_t"),
-            controls=("theta0", "B1", "A1", "theta_t"),
-        ),
-    )
+register_model(
+    ModelKind(
+        name="lateral",
+        build=_lateral,
+        states=LATERAL_STATES[:4],
+        inputs=LATERAL_INPUTS,
+        controls=("theta0", "B1", "A1", "theta_t"),
+    ),
+    "lat",
+)
+register_model(
+    ModelKind(
+        name="coupled",
+        build=_coupled,
+        states=COUPLED_STATES[:8],
+        inputs=COUPLED_INPUTS,
+        controls=("theta0", "B1", "A1", "theta_t"),
+    ),
+)

@@ -300,6 +300,43 @@ def test_gradient_of_gain_objective_matches_central_differences():
     np.testing.assert_allclose(np.asarray(grad.gains[0]), fd, rtol=1e-6, atol=1e-8)
 
 
+def test_lateral_gains_close_the_loop_on_the_library_model():
+    """The ``lat`` gain structure acts on :func:`jaxheli.lateral` without heading, about the
+    full trim: the optimiser's open-loop model is the library's (A, B and the four trimmed
+    controls), and the objective's gradient in the gains agrees with central differences.
+    (``coupled`` is registered the same way; its compilation is left out of the suite.)"""
+    model, gains = optim.Gains.preset("lat")
+    space = optim.DesignSpace(gains=gains, model=model)
+    goal = optim.Goal.from_knots([60.0], zeta_min=0.3, sigma_min=0.05, model=model)
+    kind = optim.get_model(model)
+    assert kind.states == ("v", "p", "r", "phi") and kind.inputs == ("A1", "theta_t")
+    lateral = jax.jit(jaxheli.lateral, static_argnames="heading")  # compiled: 6 s, eager: 9 s
+    m = lateral(HELI, jaxheli.Flight(speed=60.0 * jaxheli.KNOT), heading=False)
+    pts = optim.open_loop(HELI, goal)
+    np.testing.assert_allclose(np.asarray(pts.A[0]), np.asarray(m.A), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(pts.B[0]), np.asarray(m.B), rtol=1e-10, atol=1e-12)
+    t = m.trim
+    np.testing.assert_allclose(
+        np.asarray(pts.controls[0]), [t.theta0, t.B1, t.A1, t.theta_t], rtol=1e-10
+    )
+
+    rng = np.random.default_rng(1)
+    d = space.init(HELI, gains=rng.normal(scale=0.05, size=space.n_gains))
+    value, grad = optim.value_and_grad(HELI, d, goal)
+    assert np.isfinite(float(value)) and float(value) > 0.0
+    # The soft hinges are sharply curved (small temperature): h = 1e-7 keeps the central
+    # difference's h^2 error below the tolerance (at 1e-6 the coupled model's steepest gain
+    # was 3.6e-6 off, converging to the gradient as h fell).
+    h = 1e-7
+    fd = np.zeros(space.n_gains)
+    for k in range(space.n_gains):
+        e = jnp.zeros_like(d.gains).at[0, k].set(h)
+        vp, _ = optim.value_and_grad(HELI, Design(space, d.params, d.gains + e), goal)
+        vm, _ = optim.value_and_grad(HELI, Design(space, d.params, d.gains - e), goal)
+        fd[k] = (float(vp) - float(vm)) / (2 * h)
+    np.testing.assert_allclose(np.asarray(grad.gains[0]), fd, rtol=1e-6, atol=1e-8)
+
+
 # --------------------------------------------------------------------------- two parameters
 def test_two_parameter_problem_matches_dense_grid(run2, ev2):
     """No worse than the best point of a dense grid (within the objective's variation over one
