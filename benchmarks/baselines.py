@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.pipeline import ROOTS_METHOD
+from benchmarks.pipeline import OUT_HELP, ROOTS_METHOD, default_out
 from benchmarks.pipeline import _pipeline as _lon_pipeline
 from benchmarks.sweep import peak_rss_bytes
 
@@ -682,9 +682,9 @@ def cli(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.baselines", description=__doc__)
     p.add_argument("--quick", action="store_true", help="small sizes (a smoke test)")
     p.add_argument("--big", action="store_true", help="add a sweep of 10^7 points")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (%(default)s)")
+    p.add_argument("--out", type=Path, default=None, help=OUT_HELP)
     a = p.parse_args(argv)
-    main(quick=a.quick, out=a.out, big=a.big)
+    main(quick=a.quick, out=a.out or default_out(DEFAULT_OUT, a.quick), big=a.big)
     return 0
 
 

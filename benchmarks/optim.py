@@ -36,6 +36,8 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+from benchmarks.pipeline import OUT_HELP, default_out
+
 DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "optim.json"
 SPEEDS_KT = (0, 20, 40, 60, 80, 100, 120, 140)
 
@@ -219,10 +221,10 @@ def main(quick: bool = False, out: str | Path | None = None, cases=None) -> dict
 def _cli(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.optim", description=__doc__)
     p.add_argument("--quick", action="store_true", help="lon case only, short budget")
-    p.add_argument("--out", default=None, help=f"JSON file (default {DEFAULT_OUT})")
+    p.add_argument("--out", default=None, help=OUT_HELP)
     p.add_argument("--case", action="append", choices=("lon", "lon-lbfgs", "coupled"), default=None)
     a = p.parse_args(argv)
-    main(quick=a.quick, out=a.out, cases=a.case)
+    main(quick=a.quick, out=a.out or default_out(DEFAULT_OUT, a.quick), cases=a.case)
     return 0
 
 

@@ -35,6 +35,17 @@ SPEED_RANGE = (-10.0, 80.0)
 ROOTS_METHOD = "closed"
 
 
+#: ``--out`` of a module run alone (:func:`default_out`).
+OUT_HELP = "JSON output (default results/<part>.json; with --quick <part>_quick.json)"
+
+
+def default_out(full: Path, quick: bool) -> Path:
+    """Where a module run alone writes its JSON: ``full`` (``results/<part>.json``) for a full
+    run, ``results/<part>_quick.json`` for ``--quick``, so that a smoke test never overwrites a
+    full run's numbers (as ``python -m benchmarks`` names them)."""
+    return full.with_name(f"{full.stem}_quick{full.suffix}") if quick else full
+
+
 def machine_info() -> dict:
     import jax
     import jaxlib
@@ -254,9 +265,11 @@ def format_results(res: dict) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="python -m benchmarks.pipeline", description=__doc__.splitlines()[0]
+    )
     p.add_argument("--quick", action="store_true", help="a tiny batch (a smoke test)")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (%(default)s)")
+    p.add_argument("--out", type=Path, default=None, help=OUT_HELP)
     p.add_argument(
         "--batch", type=int, nargs="+", default=None, help=f"batch sizes (default {BATCH_SIZES})"
     )
@@ -284,8 +297,9 @@ def main(argv=None) -> int:
 
     from jaxheli.io import atomic_write_text
 
-    atomic_write_text(args.out, json.dumps(res, indent=2) + "\n")
-    print(f"\nwrote {args.out}")
+    out = args.out or default_out(DEFAULT_OUT, args.quick)
+    atomic_write_text(out, json.dumps(res, indent=2) + "\n")
+    print(f"\nwrote {out}")
     return 0
 
 

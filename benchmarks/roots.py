@@ -35,6 +35,8 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+from benchmarks.pipeline import OUT_HELP, default_out
+
 DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "roots.json"
 SIZES = (4, 8, 12)
 BATCHES = (1_000, 100_000)
@@ -295,7 +297,7 @@ def cli(argv=None) -> int:
         prog="python -m benchmarks.roots", description=__doc__.splitlines()[0]
     )
     p.add_argument("--quick", action="store_true", help="n = 4 only (batches 1e3, 1e4)")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (%(default)s)")
+    p.add_argument("--out", type=Path, default=None, help=OUT_HELP)
     p.add_argument("--sizes", type=int, nargs="+", help="matrix sizes n to run (default 4 8 12)")
     p.add_argument(
         "--batches",
@@ -304,7 +306,8 @@ def cli(argv=None) -> int:
         help="batches to run (default 1000 100000; the large ones cut as REDUCED says)",
     )
     args = p.parse_args(argv)
-    main(quick=args.quick, out=args.out, sizes=args.sizes, batches=args.batches)
+    out = args.out or default_out(DEFAULT_OUT, args.quick)
+    main(quick=args.quick, out=out, sizes=args.sizes, batches=args.batches)
     return 0
 
 

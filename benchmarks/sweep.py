@@ -32,6 +32,8 @@ import textwrap
 from datetime import UTC, datetime
 from pathlib import Path
 
+from benchmarks.pipeline import OUT_HELP, default_out
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = ROOT / "benchmarks" / "results" / "sweep.json"
 SIZES = (10**6,)
@@ -300,7 +302,7 @@ def cli(argv=None) -> int:
         prog="python -m benchmarks.sweep", description=__doc__.split("\n")[0]
     )
     p.add_argument("--quick", action="store_true", help="4096 points (a smoke test)")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (%(default)s)")
+    p.add_argument("--out", type=Path, default=None, help=OUT_HELP)
     p.add_argument(
         "--sizes", type=lambda s: [int(float(x)) for x in s.split(",")], default=None,
         help="comma list of sweep sizes, e.g. 1e6,1e7 (default 1e6; --quick 4096)",
@@ -311,7 +313,8 @@ def cli(argv=None) -> int:
     )  # fmt: skip
     args = p.parse_args(argv)
     precisions = ("float64", "float32") if args.precision == "both" else (args.precision,)
-    main(quick=args.quick, out=args.out, sizes=args.sizes, precisions=precisions)
+    out = args.out or default_out(DEFAULT_OUT, args.quick)
+    main(quick=args.quick, out=out, sizes=args.sizes, precisions=precisions)
     return 0
 
 

@@ -127,3 +127,12 @@ __all__ = [
     "with_params",
     "wind_loads",
 ]
+
+
+def __getattr__(name: str):
+    # jaxheli.plot needs matplotlib (the ``plot`` extra): imported on first use, not with jaxheli
+    if name == "plot":
+        import importlib
+
+        return importlib.import_module("jaxheli.plot")
+    raise AttributeError(f"module 'jaxheli' has no attribute {name!r}")

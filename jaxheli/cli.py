@@ -350,6 +350,11 @@ def cmd_presets(args) -> int:
 
 
 def cmd_roots(args) -> int:
+    if args.summary and args.nondim:
+        raise InputError(
+            "--nondim adds the non-dimensional derivative tables, which --summary leaves out: "
+            "give one of them"
+        )
     speeds = parse_speeds(args.speed)
     heli = load_helicopter(args.helicopter)
     flights = make_flights(speeds, args.density, args.climb_angle)
@@ -394,7 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
     sr = sub.add_parser(
         "roots",
         help="trim, derivatives and roots over a range of speeds",
-        description="Trim, stability derivatives and longitudinal roots at each speed.",
+        description="Trim, stability derivatives and roots at each speed, of the longitudinal "
+        "model or, with --axis, the lateral or the coupled one.",
     )
     sr.add_argument("helicopter", metavar="PRESET_OR_TOML", help="preset name or TOML file")
     sr.add_argument(
@@ -417,7 +423,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="flight-path angle in degrees, climb positive (default %(default)s)",
     )
     sr.add_argument(
-        "--nondim", action="store_true", help="also print Bramwell's non-dimensional derivatives"
+        "--nondim",
+        action="store_true",
+        help="also print Bramwell's non-dimensional derivatives (the non-dimensional roots "
+        "are always printed; not with --summary)",
     )
     sr.add_argument("--summary", action="store_true", help="one line per speed")
     sr.add_argument(

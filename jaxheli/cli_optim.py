@@ -140,6 +140,13 @@ def build_problem(args):
     model = model or "longitudinal"
     if not params and gains is None:
         raise InputError("nothing to optimise: give --vary PATH:LO:HI and/or --gains lon")
+    bounds = (args.zeta_min, args.sigma_min, args.omega_min, args.omega_max)
+    if all(b is None for b in bounds) and not any(costs.values()) and not args.gain_weight:
+        # the library's Goal says the same in its own terms; name the options here
+        raise InputError(
+            "nothing to aim at: give a root region (--zeta-min, --sigma-min, --omega-min, "
+            "--omega-max) and/or --cost PATH=WEIGHT, --gain-weight"
+        )
     try:
         space = optim.DesignSpace(params=params, gains=gains, model=model)
         goal = optim.Goal.from_knots(
@@ -343,7 +350,8 @@ def add_parsers(sub) -> None:
         help="place the stability roots by helicopter parameters and feedback gains",
         description="Optimise helicopter parameters and autostabiliser gains so that the "
         "closed-loop roots (longitudinal model unless --model/--gains say otherwise) meet a "
-        "region at every speed (MODEL.md 8).",
+        "region at every speed (MODEL.md 8, docs/MODEL.md). The region has no default: give at "
+        "least one of --zeta-min, --sigma-min, --omega-min, --omega-max (or a --cost).",
     )
     so.add_argument("helicopter", metavar="PRESET_OR_TOML", help="preset name or TOML file")
     so.add_argument(

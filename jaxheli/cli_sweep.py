@@ -300,7 +300,9 @@ def _add_common(sp) -> None:
     sp.add_argument(
         "-o", "--output", type=Path, required=True, help="figure to write (.png or .svg)"
     )
-    sp.add_argument("--data", type=Path, help="also write the numbers (.npz or .csv)")
+    sp.add_argument(
+        "--data", type=Path, help="also write the numbers (.npz or .csv; SI: speed in m/s)"
+    )
     sp.add_argument(
         "--model", choices=MODELS, default="longitudinal", help="which model (%(default)s)"
     )

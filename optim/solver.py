@@ -497,7 +497,8 @@ class Result:
     ``grad_norm``, ``n_feasible`` speeds; NaN once a start has stopped; ``n_trim_failed``
     speeds whose trim failed, charged a fixed cost instead of their matrices; ``nonfinite``
     steps not taken because the objective or gradient was not finite); ``wall_time_s`` for
-    this call, ``first_step_s`` (the first step, compile included), ``steps_per_s``.
+    this call, ``first_step_s`` (from the call to the end of the first step: every compilation,
+    of the model and of the step, included), ``steps_per_s``.
     :meth:`invalid_steps` counts the steps that met invalid points.
     """
 
@@ -561,11 +562,15 @@ class Result:
             f"(best of {len(self.starts)} start(s): #{self.best_start}, {self.steps} steps, "
             f"{self.wall_time_s:.1f} s)",
             "design: "
-            + ", ".join(f"{k} = {v:.6g}" for k, v in self.values.items())
-            + (
-                "; gains: " + ", ".join(f"{k} = {_fmt_gain(v)}" for k, v in self.gains.items())
-                if self.gains
-                else ""
+            + "; ".join(
+                part
+                for part in (
+                    ", ".join(f"{k} = {v:.6g}" for k, v in self.values.items()),
+                    "gains: " + ", ".join(f"{k} = {_fmt_gain(v)}" for k, v in self.gains.items())
+                    if self.gains
+                    else "",
+                )
+                if part
             ),
             "",
             "before:",
@@ -874,11 +879,11 @@ def place_roots(
                 )
             hist = {k: list(np.asarray(h[k])) for k in hist}
 
-    # "before": the initial designs, evaluated by the same compiled step
-    t0 = time.perf_counter()
+    # "before": the initial designs, evaluated by the same compiled step. Timed from the call:
+    # a design without helicopter parameters compiles its model (points) before this step.
     new_state, out0 = run_step(state0)
     jax.block_until_ready(out0.value)
-    first_step_s = time.perf_counter() - t0
+    first_step_s = time.perf_counter() - t_start
     before = Evaluation.from_aux(
         jax.tree_util.tree_map(lambda x: x[0], out0.aux), out0.value[0], goal, kind.controls
     )

@@ -188,6 +188,7 @@ def test_not_converged_trim_is_flagged_and_exits_1(capsys, monkeypatch):
         (["roots", "bo105", "--speed", "300"], "flight.speed"),
         (["roots", "bo105", "--density", "5"], "flight.density"),
         (["roots", "bo105", "--climb-angle", "45"], "flight.climb_angle"),
+        (["roots", "bo105", "--summary", "--nondim"], "--summary leaves out"),
         (["roots", "{dir}/unknown_key.toml"], "rotor.foo"),
         (["roots", "{dir}/negative_radius.toml"], "rotor.radius = -4.91"),
         (["roots", "{dir}/malformed.toml"], "not valid TOML"),

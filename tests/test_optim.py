@@ -495,6 +495,7 @@ def _cli(argv, capsys):
         (["optimise", "generic_hingeless", "--vary", "rotor.hub:1:2"], "unknown parameter"),
         (["optimise", "generic_hingeless", "--vary", "rotor.hub_stiffness:2:1"], "below"),
         (["optimise", "generic_hingeless", "--gains", "pitch"], "bad --gains"),
+        (["optimise", "generic_hingeless", "--gains", "lat"], "nothing to aim at: give a root"),
         (["optimise", "generic_hingeless", "--gains", "lon", "--speed", "900"], "out of range"),
         (
             ["optimise", "generic_hingeless", "--gains", "lon", "--cost", "mass.mass=1"],
