@@ -53,7 +53,9 @@ def _out_path(name: str, quick: bool, full: bool, out_dir: Path) -> Path:
     ``<part>_reduced.json`` (the default run's smaller sizes) otherwise, so that a smaller run
     never overwrites the results of a full one."""
     if quick:
-        return out_dir / f"{name}_quick.json"
+        from benchmarks.pipeline import default_out
+
+        return default_out(out_dir / f"{name}.json", quick=True)
     if not full and name in REDUCED_BY_DEFAULT:
         return out_dir / f"{name}_reduced.json"
     return out_dir / f"{name}.json"

@@ -247,8 +247,8 @@ def main(
         "grid": "rotor.hub_stiffness x speed",
         "runs": [],
         "comparisons": [],
+        "precision_comparisons": [],
     }
-    results["precision_comparisons"] = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             samples = {}

@@ -140,13 +140,6 @@ def build_problem(args):
     model = model or "longitudinal"
     if not params and gains is None:
         raise InputError("nothing to optimise: give --vary PATH:LO:HI and/or --gains lon")
-    bounds = (args.zeta_min, args.sigma_min, args.omega_min, args.omega_max)
-    if all(b is None for b in bounds) and not any(costs.values()) and not args.gain_weight:
-        # the library's Goal says the same in its own terms; name the options here
-        raise InputError(
-            "nothing to aim at: give a root region (--zeta-min, --sigma-min, --omega-min, "
-            "--omega-max) and/or --cost PATH=WEIGHT, --gain-weight"
-        )
     try:
         space = optim.DesignSpace(params=params, gains=gains, model=model)
         goal = optim.Goal.from_knots(

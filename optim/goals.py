@@ -245,8 +245,8 @@ class Goal:
         )
         if not has_aim:
             raise ValueError(
-                "the goal sets nothing to aim at: give a root region, targets, costs or an "
-                "objective"
+                "the goal sets nothing to aim at: give a root region (zeta_min, sigma_min, "
+                "omega_min, omega_max), targets, costs, gain_weight or an objective"
             )
 
     @classmethod

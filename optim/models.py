@@ -129,6 +129,9 @@ register_model(
 # The lateral and coupled models are used without the heading state psi (the last of the
 # library's states), whose root is zero in level flight and could never meet a root region.
 # Their trim is the full one, so all four controls have margins.
+FULL_TRIM_CONTROLS = ("theta0", "B1", "A1", "theta_t")
+
+
 def _lateral(heli, flight):
     return jaxheli.lateral(heli, flight, heading=False)
 
@@ -143,7 +146,7 @@ register_model(
         build=_lateral,
         states=LATERAL_STATES[:4],
         inputs=LATERAL_INPUTS,
-        controls=("theta0", "B1", "A1", "theta_t"),
+        controls=FULL_TRIM_CONTROLS,
     ),
     "lat",
 )
@@ -153,6 +156,6 @@ register_model(
         build=_coupled,
         states=COUPLED_STATES[:8],
         inputs=COUPLED_INPUTS,
-        controls=("theta0", "B1", "A1", "theta_t"),
+        controls=FULL_TRIM_CONTROLS,
     ),
 )
