@@ -4,7 +4,9 @@
 (``(..., n, n)``, any leading batch shape, or under ``vmap``), complex, in a fixed order: real
 part descending (least stable first), then imaginary part descending, so that a conjugate pair
 comes out as ``(s + i w, s - i w)``, next to each other and exactly conjugate (bit for bit; real
-roots have an imaginary part of exactly 0). Three backends, ``method=``:
+roots have an imaginary part of exactly 0). Pairs that share their real part exactly (pure
+imaginary pairs, the two copies of a double pair) come out by imaginary part, upper halves
+first: adjacent only where the real parts differ. Three backends, ``method=``:
 
 * ``"lapack"`` (default): LAPACK ``geev`` through :func:`jax.lax.linalg.eig` (on a GPU:
   cuSOLVER, one matrix at a time; its left eigenvectors, used by the derivative, may not be
@@ -12,13 +14,22 @@ roots have an imaginary part of exactly 0). Three backends, ``method=``:
 * ``"aberth"``: pure XLA (no LAPACK, no custom calls), any ``n``: diagonal balancing (powers of
   two), Householder reduction to Hessenberg form, the characteristic polynomial of the
   Hessenberg matrix by La Budde's recursion, and the Aberth-Ehrlich simultaneous iteration from
-  Newton-polygon starting points, stopped on a rounding-error criterion (6-20 iterations).
+  Newton-polygon starting points, stopped on a rounding-error criterion (6-20 iterations);
+  then the repair of clusters (below): Newton steps on ``p^(k-1)`` from the mean of each
+  cluster of ``k`` roots, and a count of the roots near each cluster (Pellet's test) that
+  puts back a root the iteration left stuck in another cluster's rounding-error disc.
 * ``"closed"``: pure XLA for ``n <= 4``: the characteristic polynomial from the sums of the
   principal minors (exactly invariant under balancing, so none is done), solved in closed
-  form (quadratic, Cardano, Ferrari; real arithmetic) and polished by two Aberth steps;
-  straight-line code on the entries, its derivative too (batched, about 0.2 us a 4x4 matrix
-  at 10^5 on a 2-core CPU, 10-12x faster than batched ``numpy.linalg.eigvals``;
-  ``benchmarks/roots.py``).
+  form (quadratic, Cardano, Ferrari; real arithmetic), polished by two Aberth steps (exactly
+  coincident roots stay, and no step exceeds twice Newton's) and its clusters repaired from
+  the trace (below); straight-line code on the entries, its derivative too (batched, several
+  times faster than batched ``numpy.linalg.eigvals``; ``benchmarks/roots.py``). Ferrari's
+  factorisation ``(y^2 - s y + h + t)(y^2 + s y + h - t)`` of the depressed quartic takes the
+  larger of ``s^2`` and ``|t|`` from its own equation (``s^2 = 2 m``, ``t^2 = h^2 - r``) and
+  the other from ``2 s t = q``: at a biquadratic (``q = 0``: roots symmetric about their
+  mean, such as two pairs with one real part or pure imaginary pairs) the resolvent's root
+  ``m`` vanishes and its rounding error leaves ``s = sqrt(2 m)`` and ``q / (2 s)`` no correct
+  digit.
 
 In float32 both pure-XLA backends work on ``A / s``, ``s`` the power of two nearest below
 ``max |a_ij|`` (exact), and scale the roots back: the polynomial's coefficients of ``A`` itself
@@ -28,10 +39,32 @@ Accuracy of the pure-XLA backends in float64 against ``numpy.linalg.eigvals``
 (``tests/test_roots_robust.py``, bounds about ten times the worst case seen): ``max |error| <=
 1e-12 ||A||_F`` on random Gaussian matrices up to 12x12, ``<= 1e-11 ||A||_F`` (n = 8) and
 ``<= 1e-10 ||A||_F`` (n = 12) on stiff ones (eigenvalues over four decades, a diagonal
-scaling of 1e+-3); LAPACK itself is at about ``3e-15 ||A||_F``. Like any route through the
-characteristic polynomial they lose digits on clusters (two complex pairs 2 % apart: ``1e-10
-||A||_F``) and on semisimple multiple eigenvalues, where LAPACK is exact and they are not (a
-double eigenvalue of a normal matrix: ``1e-8``; the 4x4 identity with ``"aberth"``: ``2e-4``).
+scaling of 1e+-3); LAPACK itself is at about ``3e-15 ||A||_F``.
+
+Multiple eigenvalues: the rounding errors of the characteristic polynomial split a k-fold
+root into ``k`` roots anywhere in a disc of about ``eps^(1/k)``, where LAPACK resolves a
+semisimple one to about eps (at a Jordan block it is itself at ``eps^(1/k)``: the rounding of
+``A`` splits the block). Both polynomial backends therefore group the roots that the
+polynomial cannot resolve, by plain overlap of their inclusion discs (radius ``n eta_i /
+prod_(j != i) |z_i - z_j|``, ``eta_i`` the size of the rounding errors of ``p(z_i)``; the
+distances to the cluster's other members floored at the pair's own distance, so that two
+almost equal roots do not make a disc that covers everything), and replace each group by
+one estimate of its mean, which is well conditioned where the members are not: ``"closed"``
+exactly from the trace (``(-a_(n-1) - the other roots) / k``; two double clusters from
+``a_3`` and ``a_2``), ``"aberth"`` by Newton on ``p^(k-1)``, whose simple root is the k-fold
+root. A semisimple multiple eigenvalue (a double pair, a repeated real root, a double zero)
+then comes out to about eps, as from LAPACK, and a Jordan block as the mean of its split
+eigenvalues, to about eps, where the discs overlap (LAPACK's ``eps^(1/k)`` otherwise); on
+the structured families of ``tests/test_roots_structured.py`` (transformed by
+well-conditioned similarities, scaled by 1e+-6) both backends are within ten times LAPACK's
+error. The grouping is no wider than the overlap: it costs two distinct roots half their
+gap, so it joins only what the polynomial cannot separate anyway. What the polynomial route
+still loses: close but distinct roots (two complex pairs 2 % apart: ``1e-10 ||A||_F``) and
+the simple roots of a tight cluster of distinct ones (many real roots on a short interval,
+Wilkinson's example). The repair runs inside a while loop of at most one trip, which a
+batch enters only where some member has a cluster: most batches pay only the test. A repaired
+group's members are exactly equal, so the regularisation below gives each of them the
+derivative of the group's mean.
 
 **Derivatives** (``custom_jvp``; reverse mode by transposition; ``"aberth"`` and ``"closed"``
 also to second order). For a simple eigenvalue ``lambda_i`` with right and left eigenvectors
@@ -90,7 +123,9 @@ roots; growing / decaying roots), with zero gradient there. :func:`spectral_absc
 
 from __future__ import annotations
 
+import functools
 import itertools
+import math
 from functools import partial
 from typing import Literal
 
@@ -109,6 +144,8 @@ _RADIUS_MARGIN = 100.0
 #: Limit on Aberth-Ehrlich iterations (the rounding-error stop usually ends it in 6-20).
 ABERTH_MAX_ITER = 80
 _BALANCE_ITERATIONS = 4
+#: Newton steps on ``p^(k-1)`` from the mean of a cluster of ``k`` roots (:func:`_refine_clusters`).
+_CLUSTER_NEWTON_STEPS = 3
 #: Largest ``n`` sorted by a network of compare-exchanges (:func:`_sort`), beyond it XLA's sort.
 _SORT_NETWORK_MAX = 16
 #: Largest ``n`` whose Hessenberg null vectors are unrolled (beyond: XLA loops, see there).
@@ -277,8 +314,12 @@ def damp(lam: jax.Array):
     return natural_frequency(lam), damping_ratio(lam), lam
 
 
-def damp_table(lam, *, names=None, time_unit: str = "s") -> str:
-    """A ``damp``-style table: eigenvalue, damping, frequency, period, time to half/double."""
+def damp_table(lam, *, names=None, time_unit: str = "s", validity: int | None = None) -> str:
+    """A ``damp``-style table: eigenvalue, damping, frequency, period, time to half/double.
+
+    ``names``: a mode name per root (a last column). ``validity``: the point's reason code
+    (:mod:`jaxheli.validity`) where it is known; a non-zero code adds a last line naming the
+    reasons, so the table is never read as valid."""
     lam = np.asarray(lam)
     wn, z = np.asarray(natural_frequency(lam)), np.asarray(damping_ratio(lam))
     per = np.asarray(period(lam))
@@ -300,6 +341,13 @@ def damp_table(lam, *, names=None, time_unit: str = "s") -> str:
         if names is not None:
             txt += f"  {names[i]}"
         lines.append(txt)
+    if validity:
+        from jaxheli.validity import reason_names
+
+        lines.append(
+            f"WARNING: invalid point ({', '.join(reason_names(validity))}): these roots are "
+            "outside the model's validity"
+        )
     return "\n".join(lines)
 
 
@@ -517,14 +565,29 @@ def _newton_polygon_start(a):
     return u * jnp.exp(1j * theta)
 
 
-def _aberth_step(a, z, eye):
-    """One Aberth-Ehrlich correction ``w`` (``z - w`` is the next iterate) and ``p(z)``."""
+def _aberth_step(a, z, eye, polish: bool = False):
+    """One Aberth-Ehrlich correction ``w`` (``z - w`` is the next iterate) and ``p(z)``.
+
+    ``polish`` (the polishing of the closed form's roots): exactly coincident roots, which the
+    closed form gives for a multiple root, stay where they are (the limit of the step as two
+    roots meet, where their mutual term ``1 / (z_i - z_j)`` dominates; dropping that term
+    would leave a Newton step on rounding noise), and a correction more than twice the Newton
+    one ``N = p / p'`` is replaced by ``N``: in a cluster that the rounding errors of ``p``
+    split, the Aberth denominator ``1 - N sum_j 1 / (z_i - z_j)`` can vanish and throw a root
+    out of its cluster."""
     p, dp = _horner(a, z)
     N = p * _crecip(dp)
     diff = z[:, None] - z[None, :]
-    inv = _crecip(jnp.where(eye, 0.0, diff))
+    if polish:
+        d2 = _abs2(diff)  # 1 / 0 is not finite: w is then 0, by the guard below
+        inv = jnp.where(eye, 0.0, lax.complex(diff.real / d2, -diff.imag / d2))
+    else:
+        inv = _crecip(jnp.where(eye, 0.0, diff))
     w = N * _crecip(1.0 - N * jnp.sum(inv, axis=1))
-    return jnp.where(jnp.isfinite(w.real) & jnp.isfinite(w.imag), w, 0.0), p
+    w = jnp.where(jnp.isfinite(w.real) & jnp.isfinite(w.imag), w, 0.0)
+    if polish:
+        w = jnp.where(_abs2(w) <= 4.0 * _abs2(N), w, N)
+    return w, p
 
 
 def _aberth(a, z0, max_iter: int = ABERTH_MAX_ITER):
@@ -577,15 +640,23 @@ def _closed_form(a):
     q = a1 - 0.5 * a3 * a2 + 0.125 * a3**3
     r = a0 - 0.25 * a3 * a1 + 0.0625 * a3**2 * a2 - (3.0 / 256.0) * a3**4
     # (y^2 + p/2 + m)^2 = 2m (y - q/(4m))^2 where 8 m^3 + 8 p m^2 + (2 p^2 - 8 r) m - q^2 = 0.
+    # The factors y^2 -+ s y + (p/2 + m +- t): s^2 = 2m, t^2 = (p/2 + m)^2 - r, 2 s t = q. The
+    # larger of s^2 and |t| (both of the size of the roots squared) is taken from its own
+    # equation and the other from 2 s t = q: where m vanishes (q = 0, a biquadratic: roots
+    # symmetric about -a3/4) its rounding error (about eps, not 0) would give s = sqrt(2m)
+    # with no correct digit and t = q / (2 s) with none either.
     m = jnp.maximum(_cubic_largest_real(p, 0.25 * p**2 - r, -0.125 * q**2), 0.0)
-    s2 = 2.0 * m
-    s = jnp.sqrt(s2)
-    s_ok = s > 0
-    t = jnp.where(
-        s_ok, q / (2.0 * jnp.where(s_ok, s, 1.0)), jnp.sqrt(jnp.maximum(0.25 * p**2 - r, 0.0))
-    )
-    y12 = _quadratic(-s, 0.5 * p + m + t)
-    y34 = _quadratic(s, 0.5 * p + m - t)
+    h = 0.5 * p + m
+    s_a = jnp.sqrt(2.0 * m)
+    t_b = jnp.sqrt(jnp.maximum(h * h - r, 0.0))
+    t_b = jnp.where(q < 0, -t_b, t_b)
+    use_t = t_b * t_b > 4.0 * m * m  # |t| > s^2
+    den = 2.0 * jnp.where(use_t, t_b, s_a)
+    other = jnp.where(den != 0, q / jnp.where(den != 0, den, 1.0), 0.0)
+    s = jnp.where(use_t, other, s_a)
+    t = jnp.where(use_t, t_b, other)
+    y12 = _quadratic(-s, h + t)
+    y34 = _quadratic(s, h - t)
     return jnp.concatenate([y12, y34]) - 0.25 * a3
 
 
@@ -694,13 +765,252 @@ def _polynomial_zeros(a, method: str, scale):
         # and recomputing the producers in every consumer (3x slower on the CPU).
         eye = jnp.eye(n, dtype=bool)
         z = lax.optimization_barrier(_closed_form(lax.optimization_barrier(a)))
+        z1 = z
         for _ in range(2):
-            w, _ = _aberth_step(a, z, eye)
+            z1, (w, _) = z, _aberth_step(a, z, eye, polish=True)
             z = lax.optimization_barrier(z - w)
+        z = lax.optimization_barrier(_closed_clusters(a, z1, z, scale))
         return _conjugate_pairs(z, scale)
     a_s, rho = _scale_poly(a)
     z = _aberth(a_s, _newton_polygon_start(a_s))
+    z = _refine_clusters(a_s, z, _CLUSTER_NEWTON_STEPS)
     return _conjugate_pairs(_cscale(z, rho), scale)
+
+
+def _polyval(a, z):
+    """``p(z)`` for coefficients ``a`` lowest power first (Horner)."""
+    n = a.shape[-1] - 1
+    p = jnp.zeros_like(z) + a[n]
+    for j in range(n - 1, -1, -1):
+        p = p * z + a[j]
+    return p
+
+
+def _computed_if(pred, fun, operands, default):
+    """``fun(*operands)`` where ``pred``, else ``default``, with ``fun`` evaluated only when
+    ``pred`` holds (under ``vmap``: for some member of the batch): a while loop of at most one
+    trip, which a batched predicate runs while it holds anywhere (where it does not, the loop
+    keeps ``default``). For the repair of clusters of roots, which most batches do not have.
+    The operands pass an optimization barrier with the loop's state, so that XLA cannot hoist
+    ``fun``, which does not depend on that state, out of the loop (and compute it always)."""
+
+    def body(state):
+        _, ops = lax.optimization_barrier((state[0], operands))
+        return jnp.zeros_like(state[0]), fun(*ops)
+
+    return lax.while_loop(lambda state: state[0], body, (pred, default))[1]
+
+
+def _closed_clusters(a, z1, z2, scale):
+    """The closed form's polished roots ``z2`` (n <= 4) with each cluster of roots that ``p``
+    cannot resolve replaced by one estimate of the cluster.
+
+    The clusters are :func:`_refine_clusters`' (the same overlap test), found on the roots
+    ``z1`` before the last polishing step, with ``eta_i`` at least ``eps (scale + |z_i|)^n``:
+    the principal-minor coefficients have errors of about ``eps scale^(n-k)``, not of each
+    coefficient. The value of a cluster of ``k`` roots is exact from the trace where it is the
+    only cluster (the other roots simple): ``(-a_(n-1) - sum of the other roots) / k``, the
+    cluster's mean corrected by the trace's defect; two double clusters (n = 4) are the roots
+    ``c_1, c_2`` of ``x^2 - sigma x + pi``, ``sigma = c_1 + c_2 = -a_3 / 2`` and ``pi = c_1
+    c_2 = (a_2 - sigma^2) / 2``, each given to the cluster whose mean is nearer. No
+    iteration: the other roots are accurate, and the closed form cannot leave a root in the
+    wrong cluster (its roots are continuous in the coefficients; the capped polishing steps
+    keep them there). Straight-line code on the entries (connected components as the boolean
+    closure of the adjacency): under ``vmap`` every operation is one elementwise pass over the
+    batch; the repair itself only where some member of the batch has a cluster
+    (:func:`_computed_if`)."""
+    n = z1.shape[-1]
+    eps = jnp.finfo(a.dtype).eps
+    sq = {}
+    for i in range(n):
+        for j in range(i + 1, n):
+            sq[i, j] = sq[j, i] = _abs2(z1[i] - z1[j])
+    az, ap = _cabs(z1), _cabs(_polyval(a, z1))
+    eta = [n * jnp.maximum(ap[i], eps * (scale + az[i]) ** n) for i in range(n)]
+    dist = {key: jnp.sqrt(v) for key, v in sq.items()}
+
+    def prod_max(i, j):  # prod_(l != i, j) max(|z_i - z_l|, |z_i - z_j|)
+        out = jnp.ones_like(eta[0])
+        for m in range(n):
+            if m not in (i, j):
+                out = out * jnp.maximum(dist[i, m], dist[i, j])
+        return out
+
+    con = {}
+    for i in range(n):
+        con[i, i] = jnp.ones(eta[0].shape, bool)
+        for j in range(i + 1, n):
+            pij, pji = prod_max(i, j), prod_max(j, i)
+            con[i, j] = con[j, i] = sq[i, j] * pij * pji <= eta[i] * pji + eta[j] * pij
+    # (the barriers: XLA would fuse the stages and recompute each one in every consumer)
+    con = lax.optimization_barrier(con)
+    for _ in range(n - 2):  # paths of length 2^r: the closure after ceil(log2(n - 1)) rounds
+        con = {
+            (i, j): functools.reduce(jnp.logical_or, [con[i, m] & con[m, j] for m in range(n)])
+            for i in range(n)
+            for j in range(n)
+        }
+    con = lax.optimization_barrier(con)
+    clustered = functools.reduce(
+        jnp.logical_or, [con[i, j] for i in range(n) for j in range(i + 1, n)]
+    )
+
+    def repaired(a, con, z2):
+        A = [a[j] for j in range(n + 1)]
+        zr = [z2[i].real for i in range(n)]
+        zi = [z2[i].imag for i in range(n)]
+        # the number of roots in each one's cluster and their sum
+        ks, srs, sis = [], [], []
+        for i in range(n):
+            others = [j for j in range(n) if j != i]
+            ks.append(1 + sum(con[i, j].astype(jnp.int32) for j in others))
+            srs.append(zr[i] + sum(jnp.where(con[i, j], zr[j], 0.0) for j in others))
+            sis.append(zi[i] + sum(jnp.where(con[i, j], zi[j], 0.0) for j in others))
+        # a cluster's value: (its sum + the trace's defect) / k, the trace less the other roots
+        delta_r, delta_i = -A[n - 1] - sum(zr), -sum(zi)
+        if n == 4:  # two double clusters
+            sigma = -0.5 * A[3]
+            disc = 0.25 * sigma * sigma - 0.5 * (A[2] - sigma * sigma)  # ((c_1 - c_2) / 2)^2
+            root = jnp.sqrt(jnp.abs(disc))
+            qr, qi = jnp.where(disc >= 0, root, 0.0), jnp.where(disc >= 0, 0.0, root)
+            two = functools.reduce(jnp.logical_and, [k == 2 for k in ks])
+        out_r, out_i = [], []
+        for i in range(n):
+            inv_k = 1.0 / ks[i].astype(a.dtype)
+            cr, ci = (srs[i] + delta_r) * inv_k, (sis[i] + delta_i) * inv_k
+            if n == 4:  # the root of the quadratic nearer the cluster's mean
+                plus = (srs[i] - sigma) * qr + sis[i] * qi >= 0
+                cr = jnp.where(two, 0.5 * sigma + jnp.where(plus, qr, -qr), cr)
+                ci = jnp.where(two, jnp.where(plus, qi, -qi), ci)
+            single = ks[i] == 1
+            out_r.append(jnp.where(single, zr[i], cr))
+            out_i.append(jnp.where(single, zi[i], ci))
+        return lax.complex(jnp.stack(out_r), jnp.stack(out_i))
+
+    return _computed_if(clustered, repaired, (a, con, z2), z2)
+
+
+def _taylor(a, c):
+    """The Taylor coefficients ``p^(j)(c_i) / j!`` (``j = 0 .. n``) of the polynomial ``a``
+    (lowest power first) at the points ``c`` (a vector): ``(len(c), n + 1)``, row ``i`` at
+    ``c_i``. ``t_j = sum_k binom(j + k, j) a_(j+k) c^k``: one product of the powers of ``c``
+    with a matrix of the coefficients (where the repeated synthetic division would unroll
+    ``n^2 / 2`` dependent steps)."""
+    n = a.shape[-1] - 1
+    j = np.arange(n + 1)
+    binom = np.array(
+        [[math.comb(r + q, r) if r + q <= n else 0 for q in range(n + 1)] for r in range(n + 1)],
+        dtype=a.dtype,
+    )
+    M = binom * a[np.minimum(j[:, None] + j[None, :], n)]  # M[j, k] = binom(j+k, j) a_(j+k)
+    pw = [jnp.ones_like(c)]
+    for _ in range(n):
+        pw.append(pw[-1] * c)
+    pw = jnp.stack(pw, axis=1)
+    return lax.complex(pw.real @ M.T, pw.imag @ M.T)
+
+
+def _select(t, j):
+    """``t[i, j_i]`` (0 where ``j_i`` is out of range)."""
+    cols = jnp.arange(t.shape[-1])
+    return jnp.sum(jnp.where(cols[None, :] == j[:, None], t, 0.0), axis=1)
+
+
+def _refine_clusters(a, z, steps: int):
+    """Replace each cluster of roots that ``p`` cannot resolve by one estimate of the cluster.
+
+    Clusters: the connected components of the graph in which ``z_i`` and ``z_j`` are joined
+    where their inclusion discs overlap, ``n eta_i / P_ij + n eta_j / P_ji >= |z_i - z_j|^2``:
+    ``eta_i`` the uncertainty of ``p(z_i)`` (``|p(z_i)|``, at least the size of its rounding
+    errors), ``P_ij = prod_(l != i, j) max(|z_i - z_l|, |z_i - z_j|)``. For two roots with
+    no third one near (``P_ij = prod_(l != i, j) |z_i - z_l|``) this is the overlap of the
+    discs of radius ``n eta_i / prod_(l != i) |z_i - z_l|``; the maxima keep it from joining
+    everything to a root whose neighbour in the cluster is much nearer than the cluster's size
+    (two roots that the iteration left almost or exactly equal), where that radius is
+    meaningless. ``eta_i`` at least ``eps sum_k |a_k| |z_i|^k``: La Budde's coefficients have
+    errors of a few eps of each coefficient (the closed form's, :func:`_closed_clusters`, have
+    not).
+
+    The ``k`` members of a cluster, which the iteration leaves anywhere in the disc of about
+    ``eps^(1/k)`` where ``p`` is rounding noise, are each replaced by the same value: ``steps``
+    Newton steps on ``p^(k-1)`` from their mean. ``p^(k-1)`` has a simple root at a k-fold
+    root of ``p`` (at a tight cluster of distinct roots: the cluster's mean, to second order
+    in its size), a well-conditioned one, found to about eps. A result that is not finite or
+    moves off the mean by more than ``R = d / (2 n)``, ``d`` the distance to the nearest root
+    outside the cluster, falls back to the mean. All this only where some member of the batch
+    has a cluster (:func:`_computed_if`).
+
+    The Aberth iteration can leave a root stuck in the rounding-error disc of another cluster,
+    where ``p`` carries no information: one root too many there and one missing elsewhere.
+    So the number of roots within ``R`` of each cluster's mean is counted by Pellet's
+    test on the Taylor coefficients there (``m`` roots where ``|t_m| R^m > sum_(j != m)
+    |t_j| R^j``). Where the tests are all conclusive, some count differs from its cluster's
+    size and at most one root is unaccounted for, the roots are rebuilt from the counts: each
+    cluster's estimate (Newton on ``p^(m-1)``) ``m`` times, and the missing root, if any, from
+    the trace (``-a_(n-1)`` less the others), polished by Newton steps on ``p``."""
+    n = z.shape[-1]
+    rdt = z.real.dtype
+    eps = jnp.finfo(rdt).eps
+    d2 = _abs2(z[:, None] - z[None, :])
+    d = jnp.sqrt(d2)
+    bound = _polyval(jnp.abs(a), _cabs(z))
+    eta = n * jnp.maximum(_cabs(_polyval(a, z)), eps * bound)
+    # P[i, j] = prod_(l != i, j) max(d[i, l], d[i, j])
+    idx = jnp.arange(n)
+    skip = (idx[None, None, :] == idx[:, None, None]) | (idx[None, None, :] == idx[None, :, None])
+    P = jnp.prod(jnp.where(skip, 1.0, jnp.maximum(d[:, None, :], d[:, :, None])), axis=2)
+    Pt = P.T
+    adj = d2 * P * Pt <= eta[:, None] * Pt + eta[None, :] * P
+    clustered = jnp.any(adj & (idx[:, None] != idx[None, :]))
+
+    def repaired(a, z, adj):
+        label = idx
+        for _ in range(n - 1):  # connected components: the smallest index reachable
+            label = jnp.min(jnp.where(adj, label[None, :], n), axis=1)
+        member = label[:, None] == label[None, :]
+        k = jnp.sum(member, axis=1)
+        mean = _cscale(jnp.sum(jnp.where(member, z[None, :], 0.0), axis=1), 1.0 / k.astype(rdt))
+        # R: 1/(2n) of the distance from each mean to the nearest root outside its cluster
+        away = jnp.min(jnp.where(member, jnp.inf, _abs2(mean[:, None] - z[None, :])), axis=1)
+        R2 = away / (4.0 * n * n)
+        # Pellet's count m of the roots within R of each mean
+        R = jnp.sqrt(jnp.where(k < n, R2, 1.0))
+        terms = _cabs(_taylor(a, mean)) * R[:, None] ** jnp.arange(n + 1)
+        hits = 2.0 * terms > jnp.sum(terms, axis=1, keepdims=True)
+        m = jnp.where(k < n, jnp.argmax(hits, axis=1), n)
+        conclusive = (k == n) | (jnp.sum(hits, axis=1) == 1)
+        rep = label == idx  # a cluster's representative: its smallest index
+        m_site = jnp.where(rep, m, 0)
+        missing = n - jnp.sum(m_site)
+        use = jnp.all(conclusive & (m >= 1)) & jnp.any(m != k) & (missing >= 0) & (missing <= 1)
+        order = jnp.where(use, m, k)
+
+        def newton(_, c):  # on p^(order - 1): t_(order-1) / (order t_order)
+            t = _taylor(a, c)
+            den = _cscale(_select(t, order), order.astype(rdt))
+            return c - _select(t, order - 1) * _crecip(den)
+
+        c = lax.fori_loop(0, steps, newton, mean)
+        ok = jnp.isfinite(c.real) & jnp.isfinite(c.imag) & (_abs2(c - mean) <= R2)
+        c = jnp.where(ok, c, mean)
+        out = jnp.where(k > 1, c, z)
+        # The roots rebuilt from the counts: slot s belongs to the cluster whose representative
+        # (smallest index) i has cum_i - m_i <= s < cum_i.
+        cum = jnp.cumsum(m_site)
+        owner = (
+            rep[None, :]
+            & (cum[None, :] > idx[:, None])
+            & (cum[None, :] - m_site[None, :] <= idx[:, None])
+        )
+        rebuilt = jnp.sum(jnp.where(owner, c[None, :], 0.0), axis=1)
+        x = -a[n - 1] - jnp.sum(jnp.where(rep, _cscale(c, m_site.astype(rdt)), 0.0))
+        for _ in range(2):
+            px, dpx = _horner(a, x)
+            x = x - px * _crecip(dpx)
+        rebuilt = jnp.where(jnp.any(owner, axis=1), rebuilt, x)
+        return jnp.where(use, rebuilt, out)
+
+    return _computed_if(clustered, repaired, (a, z, adj), z)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1012,18 +1322,18 @@ def _hessenberg_null_vectors(H, lam):
     One pivoted Hessenberg LU (adjacent-row pivoting) ``G (H - lam I) = U``, ``G = G_(n-2) ..
     G_0``, ``G_k`` a swap of rows ``k``, ``k+1`` (or none) and an elimination in row ``k+1``.
     When ``H`` is unreduced the last pivot ``u_nn`` is the one that vanishes; then ``x`` is the
-    back-substitution from ``x_n = 1`` (``U x = u_nn x_n e_n``) and ``u = e_n^T G`` (``u (H -
-    lam I) = e_n^T U = u_nn e_n^T``): the rows ``k``, ``k+1`` of ``G_k`` applied to ``e_n^T``,
-    ``O(n)`` work. If the last pivot is not small (a reduced ``H``), one step of inverse
-    iteration from the same factors instead: ``U x = 1`` and ``r U = 1^T``, ``u = r G``, with
-    vanishing pivots replaced by ``eps ||H||``. Smooth in ``H`` and ``lam`` (differentiable
-    again). For ``n <=`` :data:`_NULL_VECTORS_UNROLL_MAX` (12) unrolled on columns (lists of
-    per-shift vectors, static indices): every operation is elementwise over the shifts (and,
-    under ``vmap``, the batch). An optimization barrier after each elimination and
-    substitution step keeps XLA from fusing the whole chain and recomputing each step in every
-    consumer (5x faster at n = 12 with them). The loops with dynamic slices
-    (:func:`_hessenberg_null_vectors_scan`, for larger ``n``) were 4x slower on the CPU at
-    n = 8 and 7x at n = 12 (76 against 10 us a 12x12 matrix, batched; the unrolled gradient
+    back-substitution from ``x_n = 1`` (``U x = u_nn x_n e_n``) and ``u = e_n^T G`` (``u (H - lam
+    I) = e_n^T U = u_nn e_n^T``): the rows ``k``, ``k+1`` of ``G_k`` applied to ``e_n^T``, ``O(n)``
+    work. If the last pivot is not small (a reduced ``H``), one step of inverse iteration from the
+    same factors instead: ``U x = b`` and ``r U = b^T``, ``u = r G`` (``b``:
+    :func:`_inverse_iteration_start`), with vanishing pivots replaced by ``eps ||H||``. Smooth in
+    ``H`` and ``lam`` (differentiable again). For ``n <=`` :data:`_NULL_VECTORS_UNROLL_MAX` (12)
+    unrolled on columns (lists of per-shift vectors, static indices): every operation is
+    elementwise over the shifts (and, under ``vmap``, the batch). An optimization barrier after
+    each elimination and substitution step keeps XLA from fusing the whole chain and recomputing
+    each step in every consumer (5x faster at n = 12 with them). The loops with dynamic slices
+    (:func:`_hessenberg_null_vectors_scan`, for larger ``n``) were 4x slower on the CPU at n = 8
+    and 7x at n = 12 (76 against 10 us a 12x12 matrix, batched; the unrolled gradient
     compiles in about 15 s there against 11 s)."""
     n = H.shape[-1]
     if n > _NULL_VECTORS_UNROLL_MAX:
@@ -1053,10 +1363,11 @@ def _hessenberg_null_vectors(H, lam):
     U.append(cur)
 
     # Usually the last pivot is the (near-)zero one: then x_n = 1 and U[:n-1] x = 0. If it is
-    # not (a reduced H), one step of inverse iteration U x = 1 instead.
+    # not (a reduced H), one step of inverse iteration U x = b instead.
     d_last = cur[n - 1]
     small_last = _abs2(d_last) <= (jnp.sqrt(jnp.finfo(H.dtype).eps) * _fro(H)) ** 2
-    rhs = jnp.where(small_last, 0.0, 1.0)
+    b = _inverse_iteration_start(n)
+    rhs = [jnp.where(small_last, 0.0, b[k]) for k in range(n)]
     d_last = jnp.where(_abs2(d_last) < tiny**2, tiny, d_last)
     inv_d = [None] * n
     for k in range(n - 1):
@@ -1064,20 +1375,29 @@ def _hessenberg_null_vectors(H, lam):
         inv_d[k] = _crecip(jnp.where(_abs2(d) < tiny**2, tiny, d))
     inv_d[n - 1] = _crecip(d_last)
     x = [None] * n  # x[j] (shifts,): component j of each null vector
-    x[n - 1] = jnp.where(small_last, 1.0, inv_d[n - 1]).astype(cdt)
+    x[n - 1] = jnp.where(small_last, 1.0, b[n - 1] * inv_d[n - 1]).astype(cdt)
     for k in range(n - 2, -1, -1):
         acc = sum(U[k][j] * x[j] for j in range(k + 1, n))
-        x[k] = lax.optimization_barrier((rhs - acc) * inv_d[k])
-    # left: r U = rhs^T (0 but r_n = 1, or 1^T), then u = r G_(n-2) ... G_0
+        x[k] = lax.optimization_barrier((rhs[k] - acc) * inv_d[k])
+    # left: r U = rhs^T (0 but r_n = 1, or b^T), then u = r G_(n-2) ... G_0
     r = [None] * n
     for j in range(n - 1):
         acc = sum((r[i] * U[i][j] for i in range(j)), start=zero)
-        r[j] = lax.optimization_barrier((rhs - acc) * inv_d[j])
+        r[j] = lax.optimization_barrier((rhs[j] - acc) * inv_d[j])
     acc = sum(r[i] * U[i][n - 1] for i in range(n - 1))
-    r[n - 1] = jnp.where(small_last, 1.0, (1.0 - acc) * inv_d[n - 1]).astype(cdt)
+    r[n - 1] = jnp.where(small_last, 1.0, (b[n - 1] - acc) * inv_d[n - 1]).astype(cdt)
     u = _apply_eliminations(r, ells, swaps)
     x, u = jnp.stack(x, axis=1), jnp.stack(u, axis=1)
     return _scale_max(x), _scale_max(u)
+
+
+def _inverse_iteration_start(n):
+    """The right-hand side ``b`` of the fallback's step of inverse iteration, ``U x = b`` and
+    ``r U = b^T``: irregular entries in [0.5, 1.5) (the fractional parts of multiples of the
+    golden ratio), where a vector of ones can be cancelled exactly by the simple entries of
+    a structured matrix at the vanishing pivot (a heading state coupled with a weight of 1:
+    the left null vector came out as 0 there, and the derivative wrong)."""
+    return [0.5 + ((k + 1) * 0.6180339887498949) % 1.0 for k in range(n)]
 
 
 def _apply_eliminations(r, ells, swaps):
@@ -1103,7 +1423,7 @@ def _hessenberg_null_vectors_scan(H, lam):
     one for the back-substitution, for ``n >`` :data:`_NULL_VECTORS_UNROLL_MAX`, where the
     unrolled form's compile time grows like ``n^2``. Real arithmetic on the real and
     imaginary parts (XLA's complex arrays vectorise poorly on the CPU); the forward
-    substitution ``r U = 1^T`` of the fallback runs inside the elimination, row by row as
+    substitution ``r U = b^T`` of the fallback runs inside the elimination, row by row as
     the rows of ``U`` are final; the ``O(n)`` application of ``G`` is unrolled."""
     n = H.shape[-1]
     dt = H.dtype
@@ -1124,8 +1444,10 @@ def _hessenberg_null_vectors_scan(H, lam):
         inv = 1.0 / jnp.where(small, tiny**2, d)
         return zr * inv, -zi * inv
 
+    b = jnp.asarray(_inverse_iteration_start(n), dt)
+
     def elim(carry, k):
-        cr, ci, ar, ai = carry  # current row k; acc = sum_(i<k) r_i U[i] of r U = 1^T
+        cr, ci, ar, ai = carry  # current row k; acc = sum_(i<k) r_i U[i] of r U = b^T
         nr, ni = row(k + 1)
         ck_r, ck_i = cr[:, k], ci[:, k]
         nk_r, nk_i = nr[:, k], ni[:, k]
@@ -1142,7 +1464,7 @@ def _hessenberg_null_vectors_scan(H, lam):
         er_, ei_ = er[:, None], ei[:, None]
         new = (br - (er_ * tr - ei_ * ti), bi - (er_ * ti + ei_ * tr))
         ipr, ipi = recip(pr, pi)
-        sr, si = 1.0 - ar[:, k], -ai[:, k]
+        sr, si = b[k] - ar[:, k], -ai[:, k]
         rr, ri = sr * ipr - si * ipi, sr * ipi + si * ipr  # r_k
         rr_, ri_ = rr[:, None], ri[:, None]
         acc = (ar + rr_ * tr - ri_ * ti, ai + rr_ * ti + ri_ * tr)
@@ -1153,30 +1475,29 @@ def _hessenberg_null_vectors_scan(H, lam):
         elim, (r0r, r0i, zero, zero), jnp.arange(n - 1)
     )
     # Usually the last pivot is the (near-)zero one: then x_n = 1 and U[:n-1] x = 0. If it is
-    # not (a reduced H), one step of inverse iteration U x = 1 instead.
+    # not (a reduced H), one step of inverse iteration U x = b instead.
     dr, di = lr_[:, n - 1], li_[:, n - 1]
     small_last = dr * dr + di * di <= (jnp.sqrt(jnp.finfo(dt).eps) * _fro(H)) ** 2
-    rhs = jnp.where(small_last, 0.0, 1.0)
+    keep = ~small_last
     lpr, lpi = recip(dr, di)
-    x_r = jnp.where(small_last, 1.0, lpr)
-    x_i = jnp.where(small_last, 0.0, lpi)
+    x_r = jnp.where(small_last, 1.0, b[n - 1] * lpr)
+    x_i = jnp.where(small_last, 0.0, b[n - 1] * lpi)
     last = idx == n - 1
     x0 = (jnp.where(last, x_r[:, None], 0.0), jnp.where(last, x_i[:, None], 0.0))
 
     def back(x, inputs):
         k, ur, ui, pr, pi = inputs
         xr, xi = x  # still 0 at k
-        sr = rhs - jnp.sum(ur * xr - ui * xi, axis=1)
+        sr = jnp.where(keep, b[k], 0.0) - jnp.sum(ur * xr - ui * xi, axis=1)
         si = -jnp.sum(ur * xi + ui * xr, axis=1)
         kr, ki = sr * pr - si * pi, sr * pi + si * pr
         at = idx == k
         return (jnp.where(at, kr[:, None], xr), jnp.where(at, ki[:, None], xi)), None
 
     (xr, xi), _ = lax.scan(back, x0, (jnp.arange(n - 1), Ur, Ui, ipr, ipi), reverse=True)
-    # left: r U = 1^T (the fallback; computed in the elimination) or r = e_n^T; u = r G
-    sr, si = 1.0 - ar[:, n - 1], -ai[:, n - 1]
+    # left: r U = b^T (the fallback; computed in the elimination) or r = e_n^T; u = r G
+    sr, si = b[n - 1] - ar[:, n - 1], -ai[:, n - 1]
     rl_r, rl_i = sr * lpr - si * lpi, sr * lpi + si * lpr
-    keep = ~small_last
     comps = [(jnp.where(keep, rr[j], 0.0), jnp.where(keep, ri[j], 0.0)) for j in range(n - 1)]
     comps.append((jnp.where(keep, rl_r, 1.0), jnp.where(keep, rl_i, 0.0)))
     for k in range(n - 2, -1, -1):
