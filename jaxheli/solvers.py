@@ -8,6 +8,12 @@ the implicit-function theorem,
 ``dx* = -(dr/dx)^-1 (dr/dparams . dparams)``, never by differentiating the iterations.
 The rule is itself differentiable, so second derivatives (gradients of stability derivatives
 with respect to design parameters) are exact too.
+
+The implicit-function derivative is the derivative of the *solution*; at a point where the
+iterations stopped short of it, it is the derivative of nothing that was computed, and a finite
+number there would be taken for a gradient. Given a ``tolerance``, :func:`newton_solve` makes
+it NaN at such a point: every component of the tangent (``jvp``, ``jacfwd``) and of the
+cotangent (``grad``, ``vjp``), while the value is the same as without one.
 """
 
 from __future__ import annotations
@@ -107,9 +113,32 @@ def polish_threshold(dtype, scale: float = 1.0) -> float:
     return math.sqrt(max(RELATIVE_ACCURACY, float(jnp.finfo(dtype).eps))) * scale
 
 
-@partial(jax.custom_jvp, nondiff_argnums=(0, 3, 4))
+def converged_factor(r: jax.Array, tolerance: float | None) -> jax.Array:
+    """1 where the residual ``r`` is finite with ``max|r| < tolerance``, NaN elsewhere (a
+    scalar of ``r``'s dtype; exactly 1 for ``tolerance=None``).
+
+    A derivative multiplied by it is unchanged (bit for bit) where the solve converged and NaN
+    where it did not. It is a factor of the primal alone, so the product stays linear in the
+    tangent and its transpose (reverse mode) carries the NaN as well; a ``where`` choosing a
+    NaN constant instead would not survive transposition, which drops constant operands and
+    would give a zero cotangent.
+    """
+    one = jnp.ones((), dtype=r.dtype)
+    if tolerance is None:
+        return one
+    err = jnp.max(jnp.abs(r))
+    ok = jnp.isfinite(err) & (err < tolerance)
+    return jnp.where(ok, one, jnp.full((), jnp.nan, dtype=r.dtype))
+
+
+@partial(jax.custom_jvp, nondiff_argnums=(0, 3, 4, 5))
 def newton_solve(
-    residual: Callable, x0: jax.Array, params, iterations: int, scale: float = 1.0
+    residual: Callable,
+    x0: jax.Array,
+    params,
+    iterations: int,
+    scale: float = 1.0,
+    tolerance: float | None = None,
 ) -> jax.Array:
     """The solution ``x`` of ``residual(x, params) = 0`` by at most ``iterations`` Newton steps
     from ``x0``, differentiated by the implicit-function theorem; see :func:`newton`.
@@ -117,6 +146,12 @@ def newton_solve(
     A point stops after the step taken from a residual ``max|r| <= polish_threshold(dtype,
     scale)``: that step lands near ``RELATIVE_ACCURACY * scale`` (float64; float32 at its
     rounding floor), and further steps would only refine the solution below that.
+
+    ``tolerance`` (static, in the residual's units, or ``None``): the residual at the returned
+    ``x`` that counts as converged. Where ``max|residual(x, params)|`` is not below it (or not
+    finite), the derivative of ``x`` is NaN in every component, forward and reverse mode (see
+    :func:`converged_factor`); the value of ``x`` does not depend on it. ``None`` (default):
+    the implicit-function derivative everywhere, as if converged.
     """
     x0 = jax.lax.stop_gradient(x0)
     tol = polish_threshold(x0.dtype, scale)
@@ -135,26 +170,35 @@ def newton_solve(
 
 
 @newton_solve.defjvp
-def _newton_solve_jvp(residual, iterations, scale, primals, tangents):
+def _newton_solve_jvp(residual, iterations, scale, tolerance, primals, tangents):
     x0, params = primals
     _, dparams = tangents
-    x = newton_solve(residual, x0, params, iterations, scale)
+    x = newton_solve(residual, x0, params, iterations, scale, tolerance)
     _, dr = jax.jvp(lambda p: residual(x, p), (params,), (dparams,))
-    J = jax.jacfwd(residual)(x, params)
-    dx = -solve_small(J, dr)
-    return x, dx
+    if tolerance is None:
+        J = jax.jacfwd(residual)(x, params)
+        return x, -solve_small(J, dr)
+    # The residual at x comes with the Jacobian from the same pass (the same J as jacfwd).
+    r, J = value_and_jacobian(residual, x, params)
+    return x, -solve_small(J, dr) * converged_factor(jax.lax.stop_gradient(r), tolerance)
 
 
 def newton(
-    residual: Callable, x0: jax.Array, params, iterations: int, scale: float = 1.0
+    residual: Callable,
+    x0: jax.Array,
+    params,
+    iterations: int,
+    scale: float = 1.0,
+    tolerance: float | None = None,
 ) -> tuple[jax.Array, jax.Array]:
     """Solve ``residual(x, params) = 0`` from ``x0``; return ``(x, |residual|_inf)``.
 
     ``residual`` maps a 1-D array and a pytree to a 1-D array of the same length. ``x0`` is
     a starting guess whose own derivative is ignored (the solution does not depend on it).
-    ``x`` is differentiable (implicit function, to any order); the residual norm is not
-    (its derivative is zero).
+    ``x`` is differentiable (implicit function, to any order; NaN where the residual is not
+    below ``tolerance``, see :func:`newton_solve`); the residual norm is not (its derivative
+    is zero).
     """
-    x = newton_solve(residual, x0, params, iterations, scale)
+    x = newton_solve(residual, x0, params, iterations, scale, tolerance)
     x_, params_ = jax.lax.stop_gradient((x, params))
     return x, jnp.max(jnp.abs(residual(x_, params_)))

@@ -11,6 +11,11 @@ Longitudinal trim (``lateral=False``, Bramwell's symmetric-flight split): ``thet
 alpha`` only, with ``A1 = theta_t = phi = 0`` and the yaw, roll and side-force balance left
 open. Solved by Newton steps (at most ``TRIM_ITERATIONS``, each point stopping once
 converged) and differentiated by the implicit-function theorem (:mod:`jaxheli.solvers`).
+
+Where the trim does not converge (``Trim.converged`` False), every derivative through it is
+NaN, in forward and reverse mode: the implicit-function derivative describes the equilibrium,
+which was not reached, and a finite number there would pass for a gradient of what was
+computed. Its value is what the iterations reached, as before.
 """
 
 from __future__ import annotations
@@ -47,6 +52,8 @@ class Trim(NamedTuple):
     (right wing down +); ``pitch_attitude`` and ``roll_attitude`` the body's Euler angles;
     ``a0, a1, b1`` flapping relative to the shaft; ``lambda_i`` induced inflow / (Omega R);
     ``thrust`` main-rotor thrust; ``converged`` and ``residual`` (max scaled residual).
+    Where ``converged`` is False, the derivative of every angle, flapping, inflow and load
+    field is NaN (module notes); ``residual``'s derivative is zero everywhere.
     """
 
     theta0: jax.Array
@@ -186,11 +193,26 @@ def trim(heli: Helicopter, flight: Flight, *, lateral: bool = True) -> Trim:
 
     ``lateral=True`` (default) solves the full six-equation trim; ``lateral=False`` the
     symmetric longitudinal trim of Bramwell's split (A1, theta_t and bank held at zero).
+
+    ``converged`` is ``residual < trim_tolerance(dtype)`` (finite): the same test, passed to
+    :func:`jaxheli.solvers.newton_solve` as its ``tolerance``, makes the derivatives NaN
+    (``jax.grad``, ``jvp``, ``jacfwd``) where the trim did not converge, and leaves them, and
+    every value, unchanged where it did.
+
+    Raises ``ValueError`` for the full trim of a helicopter whose tail rotor is absent
+    (nothing would balance the main rotor's torque).
     """
+    if lateral and heli.tail_rotor.absent:
+        raise ValueError(
+            f"{heli.name}: the full trim balances the main rotor's torque with the tail rotor, "
+            "and [tail_rotor] is absent; use the longitudinal trim (lateral=False) or describe "
+            "the tail rotor"
+        )
     x0 = initial_guess(heli, flight)
     if not lateral:
         x0 = x0[:3]
-    x = newton_solve(_residual, x0, (heli, flight), TRIM_ITERATIONS)
+    tol = trim_tolerance(x0.dtype)
+    x = newton_solve(_residual, x0, (heli, flight), TRIM_ITERATIONS, 1.0, tol)
     force, moment, rl, _ = wind_loads(heli, flight, x[2], _controls(x), symmetric=not lateral)
     # The residual norm from the same loads (one evaluation, not two); like newton's, its
     # derivative is zero.
@@ -214,6 +236,6 @@ def trim(heli: Helicopter, flight: Flight, *, lateral: bool = True) -> Trim:
         thrust=rl.thrust,
         torque=rl.torque,
         theta0_75=x[0] + 0.75 * heli.rotor.twist,
-        converged=jnp.isfinite(err) & (err < trim_tolerance(err.dtype)),
+        converged=jnp.isfinite(err) & (err < tol),
         residual=err,
     )

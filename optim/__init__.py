@@ -25,6 +25,8 @@ from optim.design import GAIN_PRESETS, Design, DesignSpace, Gains, Param, stack
 from optim.goals import DEFAULT_CONTROL_LIMITS, Goal
 from optim.models import ModelKind, ModelPoint, get_model, model_names, register_model
 from optim.solver import (
+    CheckpointError,
+    CheckpointWarning,
     Evaluation,
     Progress,
     Result,
@@ -39,6 +41,8 @@ from optim.solver import (
 )
 
 __all__ = [
+    "CheckpointError",
+    "CheckpointWarning",
     "DEFAULT_CONTROL_LIMITS",
     "GAIN_PRESETS",
     "Design",

@@ -414,13 +414,25 @@ class PointReport(NamedTuple):
     penalty: jax.Array
 
 
+def point_ok(point: ModelPoint) -> jax.Array:
+    """Whether the objective uses a speed's model (bool, per speed under ``vmap``): its trim
+    converged and its matrices are finite. Elsewhere the speed is charged
+    :data:`TRIM_FAILURE_COST` with zero gradient: its matrices are replaced before use, and
+    the derivatives through the failed trim (NaN, :mod:`jaxheli.trim`) are dropped by the
+    solver's model function (:func:`optim.solver.model_points`)."""
+    finite = jnp.all(jnp.isfinite(point.A), axis=(-2, -1)) & jnp.all(
+        jnp.isfinite(point.B), axis=(-2, -1)
+    )
+    return point.converged & finite
+
+
 def point_report(point: ModelPoint, K, structure: GoalStructure, data, target_row=None):
     """Closed-loop roots, penalty and margins at one speed.
 
     ``point`` the open-loop model, ``K`` (inputs, states) the gains, ``target_row`` the
     ``(roots, coeffs, denominators)`` of this speed's targets (when the goal has targets).
     """
-    ok = point.converged & jnp.all(jnp.isfinite(point.A)) & jnp.all(jnp.isfinite(point.B))
+    ok = point_ok(point)
     n = point.A.shape[-1]
     # A failed trim gives garbage (maybe NaN) matrices: replace them before the eigenvalue
     # solver so that neither the value nor the gradient becomes NaN; the speed is charged

@@ -24,6 +24,9 @@ How it runs
   model (``jacobian="forward"``: one ``jvp`` per parameter, then a ``custom_vjp``), since the
   parameters are few; ``"reverse"`` differentiates the model in reverse mode instead. A design
   with no helicopter parameter never re-trims: the model is computed once per speed.
+* A speed whose trim fails has NaN derivatives (:mod:`jaxheli.trim`) and is charged a fixed
+  cost with zero gradient (:mod:`optim.goals`): in either mode its contribution to the
+  gradient is dropped before the sum over speeds, so the other speeds keep their gradient.
 * Deterministic for a given seed: random starts come from ``jax.random.key(seed)``, and the run
   is a fixed sequence of pure steps (a resumed run repeats an uninterrupted one).
 """
@@ -36,6 +39,9 @@ import io
 import json
 import math
 import time
+import warnings
+import zipfile
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -49,7 +55,14 @@ from jaxheli.flight import KNOT
 from jaxheli.helicopter import Helicopter, with_params
 from jaxheli.io import atomic_write_bytes, atomic_write_text
 from optim.design import Design, DesignSpace
-from optim.goals import Goal, GoalStructure, PointReport, design_costs, point_report
+from optim.goals import (
+    Goal,
+    GoalStructure,
+    PointReport,
+    design_costs,
+    point_ok,
+    point_report,
+)
 from optim.models import ModelKind, ModelPoint, get_model
 
 #: Stop reasons per start (``Result.starts[i]["status"]``).
@@ -57,6 +70,19 @@ STATUS = {0: "running", 1: "ftol", 2: "gtol", 3: "budget", 4: "not finite"}
 
 CHECKPOINT_NAME = "checkpoint.npz"
 CHECKPOINT_VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that a run cannot resume from: unreadable, empty, not an ``.npz`` archive,
+    truncated or damaged, not written by :func:`place_roots`, holding NaN where a resumed run
+    would use it, or written by a different run. The message is one line that names the file
+    and what is wrong with it (a ``ValueError``, so callers that report those as one line do
+    so here too)."""
+
+
+class CheckpointWarning(UserWarning):
+    """Issued by :func:`place_roots` with ``resume=True`` when there is no checkpoint file to
+    resume from, so the run starts afresh (and writes one)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,44 +140,86 @@ class SolverConfig:
 # --------------------------------------------------------------------------- model points
 @functools.cache
 def _points_fn(kind_name: str, paths: tuple[str, ...], jacobian: str) -> Callable:
-    """``f(values (P,), heli, flights) -> ModelPoint`` batched over the flights' speeds."""
+    """``f(values (P,), heli, flights) -> ModelPoint`` batched over the flights' speeds.
+
+    Differentiable in ``values`` only. A speed the objective cannot use (its trim failed or its
+    matrices are not finite, :func:`optim.goals.point_ok`) contributes exactly zero to the
+    gradient, the others their own: the derivatives through a failed trim are NaN
+    (:mod:`jaxheli.trim`) and the objective's cotangent there is zero, so their product is
+    dropped per speed rather than summed (0 * NaN would make the whole gradient NaN).
+    ``jacobian="forward"``: one ``jvp`` per parameter, a speed's tangents replaced by zeros
+    where it is not usable; ``"reverse"``: one pullback per speed, its parameter gradient
+    replaced by zeros there before the sum over speeds.
+    """
     kind = get_model(kind_name)
 
-    def raw(values, heli, flights):
-        h = with_params(heli, {p: values[k] for k, p in enumerate(paths)}) if paths else heli
-        return jax.vmap(kind.point, in_axes=(None, 0))(h, flights)
+    def with_values(values, heli):
+        return with_params(heli, {p: values[k] for k, p in enumerate(paths)}) if paths else heli
 
-    if jacobian == "reverse" or not paths:
+    def raw(values, heli, flights):
+        return jax.vmap(kind.point, in_axes=(None, 0))(with_values(values, heli), flights)
+
+    if not paths:
         return raw
 
-    def split(values, heli, flights):
-        pt = raw(values, heli, flights)
+    def split(pt: ModelPoint):
         return (pt.A, pt.B, pt.controls, pt.flap_bandwidth), (pt.converged, pt.residual)
+
+    def join(prim, aux) -> ModelPoint:
+        A, B, controls, bw = prim
+        converged, residual = aux
+        return ModelPoint(A, B, controls, converged, residual, bw)
+
+    def cotangents(ct: ModelPoint):
+        return (ct.A, ct.B, ct.controls, ct.flap_bandwidth)
 
     @jax.custom_vjp
     def points(values, heli, flights):
         return raw(values, heli, flights)
 
-    def fwd(values, heli, flights):
-        basis = jnp.eye(values.shape[-1], dtype=values.dtype)
+    if jacobian == "reverse":
 
-        def one(t):
-            return jax.jvp(lambda v: split(v, heli, flights), (values,), (t,), has_aux=True)
+        def fwd(values, heli, flights):
+            def one(flight):
+                def f(v):
+                    return split(kind.point(with_values(v, heli), flight))
 
-        prim, tang, aux = jax.vmap(one, out_axes=(None, -1, None))(basis)
-        # a failed trim may leave non-finite sensitivities; its speed has zero cotangent
-        tang = jax.tree_util.tree_map(lambda j: jnp.where(jnp.isfinite(j), j, 0.0), tang)
-        A, B, controls, bw = prim
-        converged, residual = aux
-        return ModelPoint(A, B, controls, converged, residual, bw), tang
+                prim, pullback, aux = jax.vjp(f, values, has_aux=True)
+                return prim, aux, pullback
 
-    def bwd(tang, ct):
-        cts = (ct.A, ct.B, ct.controls, ct.flap_bandwidth)
-        g = sum(
-            jnp.sum((c[..., None] * j).reshape(-1, j.shape[-1]), axis=0)
-            for c, j in zip(cts, tang, strict=True)
-        )
-        return g, None, None
+            prim, aux, pullbacks = jax.vmap(one)(flights)
+            pt = join(prim, aux)
+            return pt, (pullbacks, point_ok(pt))
+
+        def bwd(res, ct):
+            pullbacks, ok = res
+            g = jax.vmap(lambda pb, c: pb(c)[0])(pullbacks, cotangents(ct))  # (speeds, P)
+            return jnp.sum(jnp.where(ok[:, None], g, 0.0), axis=0), None, None
+
+    else:
+
+        def fwd(values, heli, flights):
+            basis = jnp.eye(values.shape[-1], dtype=values.dtype)
+
+            def one(t):
+                return jax.jvp(
+                    lambda v: split(raw(v, heli, flights)), (values,), (t,), has_aux=True
+                )
+
+            prim, tang, aux = jax.vmap(one, out_axes=(None, -1, None))(basis)
+            pt = join(prim, aux)
+            ok = point_ok(pt)
+            tang = jax.tree_util.tree_map(
+                lambda j: jnp.where(ok.reshape(ok.shape + (1,) * (j.ndim - 1)), j, 0.0), tang
+            )
+            return pt, tang
+
+        def bwd(tang, ct):
+            g = sum(
+                jnp.sum((c[..., None] * j).reshape(-1, j.shape[-1]), axis=0)
+                for c, j in zip(cotangents(ct), tang, strict=True)
+            )
+            return g, None, None
 
     points.defvjp(fwd, bwd)
     return points
@@ -160,7 +228,9 @@ def _points_fn(kind_name: str, paths: tuple[str, ...], jacobian: str) -> Callabl
 def model_points(
     kind: ModelKind, space: DesignSpace, heli, design: Design, flights, jacobian="forward"
 ):
-    """Open-loop :class:`ModelPoint` at every speed for ``design``'s helicopter."""
+    """Open-loop :class:`ModelPoint` at every speed for ``design``'s helicopter;
+    differentiable in ``design`` (a speed whose model is unusable contributes zero gradient,
+    see :func:`_points_fn`)."""
     f = _points_fn(kind.name, space.param_names, jacobian)
     return f(space.param_values(design), heli, flights)
 
@@ -715,27 +785,124 @@ def save_checkpoint(path: Path, state: State, initial: Design, history: dict, me
     atomic_write_bytes(path, buf.getvalue())
 
 
+#: What reading a damaged ``.npz`` can raise (zip structure, member data, array headers).
+_NPZ_ERRORS = (zipfile.BadZipFile, zlib.error, EOFError, ValueError, OSError, NotImplementedError)
+
+#: State fields read for every start when a run resumes; the others only for the starts still
+#: running (a stopped start keeps its last design and optimiser state frozen and never uses
+#: them again, and the non-finite step that stopped it may have left NaN there).
+_ALWAYS_USED = ("best_design", "best_value")
+
+
+def _leaf_name(path) -> str:
+    """A state leaf's key path as text (``.best_design.gains``, ``.opt_state[1].mu.params``).
+
+    :class:`~optim.design.Design` is the state's only node without named children; its two
+    leaves are ``(params, gains)``."""
+    out = ""
+    for k in path:
+        if isinstance(k, jax.tree_util.FlattenedIndexKey) and k.key in (0, 1):
+            out += (".params", ".gains")[k.key]
+        else:
+            out += jax.tree_util.keystr((k,))
+    return out
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    """Every entry of the ``.npz`` file at ``path``, read in full; :class:`CheckpointError`
+    for a missing, unreadable, empty, foreign (not zip) or damaged file."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise CheckpointError(f"checkpoint {path}: no such file") from None
+    except OSError as exc:
+        raise CheckpointError(f"checkpoint {path} cannot be read: {exc.strerror or exc}") from None
+    if not data:
+        raise CheckpointError(f"checkpoint {path} is empty (0 bytes): not a checkpoint")
+    if not data.startswith(b"PK"):
+        # np.load would take it for a pickle and say so, which names neither file nor fault
+        raise CheckpointError(f"checkpoint {path} is not a checkpoint: not an .npz (zip) archive")
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except _NPZ_ERRORS as exc:
+        raise CheckpointError(
+            f"checkpoint {path} is truncated or damaged ({len(data)} bytes): {_one_line(exc)}"
+        ) from None
+
+
+def _check_no_nan(path: Path, state: State, params, gains) -> None:
+    """:class:`CheckpointError` naming the first entry a resumed run would use that holds NaN
+    (the initial designs, every start's best design and value, all of a running start)."""
+    running = ~np.asarray(state.done, dtype=bool)
+    named = [("initial_params", params, None), ("initial_gains", gains, None)]
+    for field in State._fields:
+        rows = None if field in _ALWAYS_USED else running
+        for key, leaf in jax.tree_util.tree_flatten_with_path(getattr(state, field))[0]:
+            named.append((f"state.{field}{_leaf_name(key)}", leaf, rows))
+    for name, leaf, rows in named:
+        a = np.asarray(leaf)
+        if not np.issubdtype(a.dtype, np.inexact):
+            continue
+        bad = np.isnan(a).reshape(a.shape[0], -1).any(axis=1) if a.ndim else np.isnan(a)[None]
+        if rows is not None and a.ndim:
+            bad = bad & rows
+        if np.any(bad):
+            start = int(np.argmax(bad))
+            raise CheckpointError(f"checkpoint {path} is damaged: NaN in {name} (start {start})")
+
+
 def load_checkpoint(path: Path, template: State):
-    """``(state, initial params, initial gains, history, meta)`` from :func:`save_checkpoint`."""
-    with np.load(path, allow_pickle=False) as z:
-        meta = json.loads(str(z["meta"]))
-        leaves, treedef = jax.tree_util.tree_flatten(template)
-        new = []
-        for i, t in enumerate(leaves):
-            a = z[f"state_{i:04d}"]
-            if a.shape != np.shape(t) or a.dtype != np.asarray(t).dtype:
-                raise ValueError(f"checkpoint {path}: state does not fit this run")
-            new.append(jnp.asarray(a))
-        if f"state_{len(leaves):04d}" in z.files:
-            raise ValueError(f"checkpoint {path}: state does not fit this run")
-        hist = {k[len("history_") :]: z[k] for k in z.files if k.startswith("history_")}
-        return (
-            jax.tree_util.tree_unflatten(treedef, new),
-            z["initial_params"],
-            z["initial_gains"],
-            hist,
-            meta,
+    """``(state, initial params, initial gains, history, meta)`` from :func:`save_checkpoint`.
+
+    ``template`` is the run's initial state: the checkpoint's state must have its structure,
+    shapes and dtypes. Raises :class:`CheckpointError` (one line naming ``path``) for a file
+    that is missing, unreadable, empty, not an ``.npz`` archive, truncated or damaged, not
+    written by :func:`save_checkpoint` (or by another version of it), of a different state,
+    or holding NaN in what a resumed run would use (see :func:`_check_no_nan`).
+    """
+    path = Path(path)
+    z = _read_npz(path)
+    if "meta" not in z:
+        raise CheckpointError(
+            f"checkpoint {path} is not a place_roots checkpoint: it has no 'meta' entry"
         )
+    try:
+        meta = json.loads(str(z["meta"]))
+    except (json.JSONDecodeError, UnicodeError):
+        meta = None
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"checkpoint {path} is not a place_roots checkpoint: bad 'meta'")
+    if meta.get("version") != CHECKPOINT_VERSION:
+        raise CheckpointError(
+            f"checkpoint {path} has version {meta.get('version')!r}; this solver reads version "
+            f"{CHECKPOINT_VERSION}: delete it or run without resume"
+        )
+    leaves, treedef = jax.tree_util.tree_flatten(template)
+    names = [f"state_{i:04d}" for i in range(len(leaves))] + ["initial_params", "initial_gains"]
+    missing = [k for k in names if k not in z]
+    if missing:
+        more = ", ..." if len(missing) > 3 else ""
+        raise CheckpointError(
+            f"checkpoint {path} is not a complete place_roots checkpoint: it lacks "
+            f"{len(missing)} entries ({', '.join(missing[:3])}{more})"
+        )
+    new = []
+    for i, t in enumerate(leaves):
+        a = z[f"state_{i:04d}"]
+        if a.shape != np.shape(t) or a.dtype != np.asarray(t).dtype:
+            raise CheckpointError(f"checkpoint {path}: state does not fit this run")
+        new.append(jnp.asarray(a))
+    if f"state_{len(leaves):04d}" in z:
+        raise CheckpointError(f"checkpoint {path}: state does not fit this run")
+    state = jax.tree_util.tree_unflatten(treedef, new)
+    _check_no_nan(path, state, z["initial_params"], z["initial_gains"])
+    hist = {k[len("history_") :]: v for k, v in z.items() if k.startswith("history_")}
+    return state, z["initial_params"], z["initial_gains"], hist, meta
 
 
 # --------------------------------------------------------------------------- place_roots
@@ -758,12 +925,32 @@ def _as_initial(heli, design, goal, starts: int, seed: int, gain_spread: float) 
     return design
 
 
+def _solver_config(config: SolverConfig | None, **given) -> SolverConfig:
+    """``config``, or one built from the keyword arguments given (``None``: not given, the
+    field's default). A keyword that is also a field of a given ``config`` must agree with
+    it: a conflict raises a ``ValueError`` naming both."""
+    given = {k: v for k, v in given.items() if v is not None}
+    if config is None:
+        return SolverConfig(**given)
+    clash = [
+        f"{k}={v!r} against config.{k}={getattr(config, k)!r}"
+        for k, v in given.items()
+        if v != getattr(config, k)
+    ]
+    if clash:
+        raise ValueError(
+            f"place_roots: {'; '.join(clash)}: give each setting once (in config= or as a "
+            "keyword argument)"
+        )
+    return config
+
+
 def place_roots(
     heli: Helicopter,
     design: DesignSpace | Design,
     goal: Goal,
     *,
-    optimizer: str = "adam",
+    optimizer: str | None = None,
     learning_rate: float = 0.05,
     lr_final: float = 1.0,
     steps: int = 300,
@@ -773,7 +960,7 @@ def place_roots(
     starts: int = 1,
     seed: int = 0,
     gain_spread: float = 0.1,
-    jacobian: str = "forward",
+    jacobian: str | None = None,
     checkpoint: str | Path | None = None,
     checkpoint_every: int = 50,
     resume: bool = False,
@@ -787,8 +974,12 @@ def place_roots(
     :class:`Design`, or a batch of designs (one start each). With one initial design,
     ``starts - 1`` random starts are added (:meth:`DesignSpace.starts`, ``seed``,
     ``gain_spread``); all starts run together in one ``vmap``.
-    ``optimizer``: ``"adam"`` (``learning_rate`` in raw units per step, decaying
-    exponentially to ``lr_final`` times itself at the step budget) or ``"lbfgs"``.
+    ``optimizer``: ``"adam"`` (default; ``learning_rate`` in raw units per step, decaying
+    exponentially to ``lr_final`` times itself at the step budget) or ``"lbfgs"``;
+    ``jacobian``: ``"forward"`` (default) or ``"reverse"`` differentiation through the model.
+    ``config``: a :class:`SolverConfig` for every static solver setting; ``optimizer`` and
+    ``jacobian`` are its fields too, so giving either with ``config`` raises a ``ValueError``
+    unless it equals the config's (one setting, one place).
     Stopping: ``steps`` budget per start, ``ftol``/``patience`` (the least objective of each
     window of ``patience`` steps must beat the previous window's by ``ftol (1 + |f|)``),
     ``gtol`` (gradient norm, raw variables).
@@ -802,7 +993,7 @@ def place_roots(
     timings.
     """
     t_start = time.perf_counter()
-    config = config or SolverConfig(optimizer=optimizer, jacobian=jacobian)
+    config = _solver_config(config, optimizer=optimizer, jacobian=jacobian)
     kind = get_model(goal.model)
     initial = _as_initial(heli, design, goal, starts, seed, gain_spread)
     space = initial.space
@@ -862,20 +1053,34 @@ def place_roots(
     if resume:
         if ckpt is None:
             raise ValueError("resume=True needs checkpoint=DIR")
-        if ckpt.exists():
+        if not ckpt.exists():
+            warnings.warn(
+                f"no checkpoint {ckpt} to resume from: starting a fresh run",
+                CheckpointWarning,
+                stacklevel=2,
+            )
+        else:
             state, p0, g0, h, meta = load_checkpoint(ckpt, state0)
             if meta.get("fingerprint") != fp:
-                raise ValueError(
+                raise CheckpointError(
                     f"checkpoint {ckpt} was written by a different run (helicopter, design "
                     "space, goal, solver settings, starts or seed differ)"
                 )
             if not (np.array_equal(p0, initial.params) and np.array_equal(g0, initial.gains)):
-                raise ValueError(f"checkpoint {ckpt}: the initial designs differ from this run's")
+                raise CheckpointError(
+                    f"checkpoint {ckpt}: the initial designs differ from this run's"
+                )
             missing = sorted(set(hist) - set(h))
             if missing:
-                raise ValueError(
+                raise CheckpointError(
                     f"checkpoint {ckpt} lacks history {missing} (written by an older version): "
                     "delete it or run without resume"
+                )
+            n_rows = meta.get("step")
+            if any(np.shape(h[k]) != (n_rows, n_starts) for k in hist):
+                raise CheckpointError(
+                    f"checkpoint {ckpt} is damaged: its history does not hold {n_rows} steps "
+                    f"of {n_starts} starts"
                 )
             hist = {k: list(np.asarray(h[k])) for k in hist}
 
@@ -1127,6 +1332,8 @@ def _vg_fn(space, structure, jacobian, hoisted):
 
 __all__ = [
     "KNOT",
+    "CheckpointError",
+    "CheckpointWarning",
     "batch_evaluator",
     "Evaluation",
     "Progress",
