@@ -166,6 +166,25 @@ def part(section: str):
     return wrap
 
 
+def leaf_fields(obj: Any, prefix: str = "") -> list[tuple[str, Any, dict]]:
+    """``(dotted path, value, metadata)`` of every float leaf of a part, recursing into the
+    parts it holds (a :class:`~jaxheli.Helicopter`'s ``rotor``...), in pytree order. Leaves of
+    a part declared ``absent`` are left out: they describe nothing."""
+    out = []
+    if getattr(obj, "absent", False):
+        return out
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        path = f"{prefix}{f.name}"
+        if f.metadata.get("static", False):
+            continue
+        if dataclasses.is_dataclass(value):
+            out += leaf_fields(value, f"{path}.")
+        elif "unit" in f.metadata:
+            out.append((path, value, dict(f.metadata)))
+    return out
+
+
 def replace(obj: Any, **changes: Any) -> Any:
     """Functional update that skips validation (for traced values inside jit/grad/vmap)."""
     new = object.__new__(type(obj))

@@ -76,13 +76,16 @@ def assemble_loads(heli, density, vel, omega, controls, rotor_fn, dvi_tail=0.0):
     f_rotor = _rotate_y(c, -s, rl.force)
     m_rotor = _rotate_y(c, -s, rl.hub_moment) + jnp.cross(hub, f_rotor)
     v_i = rl.lambda_i * r.omega * r.radius
-    parts = [
-        (f_rotor, m_rotor),
-        airframe.fuselage_loads(heli, density, vel, omega),
-        airframe.tailplane_loads(heli, density, vel, omega, v_i + dvi_tail),
-        airframe.fin_loads(heli, density, vel, omega),
-        airframe.tail_rotor_loads(heli, density, vel, omega, controls[3]),
-    ]
+    # Absent parts (static) are left out of the program, not computed with zero areas.
+    parts = [(f_rotor, m_rotor)]
+    if not heli.fuselage.absent:
+        parts.append(airframe.fuselage_loads(heli, density, vel, omega))
+    if not heli.tailplane.absent:
+        parts.append(airframe.tailplane_loads(heli, density, vel, omega, v_i + dvi_tail))
+    if not heli.fin.absent:
+        parts.append(airframe.fin_loads(heli, density, vel, omega))
+    if not heli.tail_rotor.absent:
+        parts.append(airframe.tail_rotor_loads(heli, density, vel, omega, controls[3]))
     force = sum(p[0] for p in parts)
     moment = sum(p[1] for p in parts)
     return Loads(force, moment, rl), extra

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import stat
 import tomllib
 import warnings
 from collections.abc import Mapping
@@ -26,6 +27,8 @@ from jaxheli._pytree import check_value, is_concrete, leaf, part, replace, stati
 
 #: Density at which a Lock number given on input is converted to a blade flap inertia.
 SEA_LEVEL_DENSITY = 1.225
+#: Largest helicopter file read (bytes); a description is a few kB.
+MAX_TOML_BYTES = 1 << 20
 
 
 @part("mass")
@@ -191,6 +194,13 @@ class Fuselage:
     )
     side_area: float = leaf("m^2", "side-force area (dY/d(beta)/q)", default=0.0, ge=0.0)
 
+    absent: bool = static(
+        "True: the helicopter has no such part (its loads are left out; declare it in TOML "
+        "with ``absent = true`` and no other key)",
+        default=False,
+        choices=(False, True),
+    )
+
 
 @part("tailplane")
 class Tailplane:
@@ -211,6 +221,13 @@ class Tailplane:
     )
     height: float = leaf("m", "height above the CG", default=0.0)
 
+    absent: bool = static(
+        "True: the helicopter has no such part (its loads are left out; declare it in TOML "
+        "with ``absent = true`` and no other key)",
+        default=False,
+        choices=(False, True),
+    )
+
 
 @part("fin")
 class Fin:
@@ -220,6 +237,13 @@ class Fin:
     arm: float = leaf("m", "distance aft of the reference point", default=5.0, gt=0.0)
     height: float = leaf("m", "height of its centre of pressure above the CG", default=0.0)
     lift_slope: float = leaf("1/rad", "lift-curve slope", default=3.0, ge=0.0, le=7.0)
+
+    absent: bool = static(
+        "True: the helicopter has no such part (its loads are left out; declare it in TOML "
+        "with ``absent = true`` and no other key)",
+        default=False,
+        choices=(False, True),
+    )
 
 
 @part("tail_rotor")
@@ -239,6 +263,13 @@ class TailRotor:
         "-", "mean blade profile-drag coefficient", default=0.012, ge=0.0, lt=0.1
     )
 
+    absent: bool = static(
+        "True: the helicopter has no such part (its loads are left out; declare it in TOML "
+        "with ``absent = true`` and no other key)",
+        default=False,
+        choices=(False, True),
+    )
+
 
 PART_TYPES = {
     "mass": Mass,
@@ -249,18 +280,26 @@ PART_TYPES = {
     "tail_rotor": TailRotor,
 }
 REQUIRED_SECTIONS = ("mass", "rotor")
+#: Parts a helicopter may lack, declared in TOML as ``[part]`` with ``absent = true``.
+OPTIONAL_PARTS = ("fuselage", "tailplane", "fin", "tail_rotor")
 
 
 @part("")
 class Helicopter:
-    """A helicopter: a pytree of parts. ``name`` is static metadata."""
+    """A helicopter: a pytree of parts. ``name`` is static metadata.
+
+    Every part is given: a helicopter without a tailplane (fin, tail rotor, fuselage) has
+    that part with ``absent=True`` (``Tailplane(absent=True)``; in TOML ``[tailplane]`` with
+    ``absent = true``), and its loads are left out. Whether a part is absent is static: it
+    changes the program, not a number in it.
+    """
 
     mass: Mass
     rotor: Rotor
-    fuselage: Fuselage = dataclasses.field(default_factory=Fuselage)
-    tailplane: Tailplane = dataclasses.field(default_factory=Tailplane)
-    fin: Fin = dataclasses.field(default_factory=Fin)
-    tail_rotor: TailRotor = dataclasses.field(default_factory=TailRotor)
+    fuselage: Fuselage
+    tailplane: Tailplane
+    fin: Fin
+    tail_rotor: TailRotor
     name: str = static("name of the helicopter", default="helicopter")
 
     @property
@@ -301,19 +340,40 @@ class Helicopter:
         for sec in REQUIRED_SECTIONS:
             if sec not in data:
                 raise ValueError(f"missing section [{sec}]")
+        for sec in OPTIONAL_PARTS:
+            if sec not in data:
+                raise ValueError(
+                    f"missing section [{sec}]: describe the {sec.replace('_', ' ')}, or declare "
+                    f"that there is none with [{sec}] and absent = true"
+                )
         parts = {}
         for sec, typ in PART_TYPES.items():
-            table = data.get(sec, {})
+            table = data[sec]
             if not isinstance(table, Mapping):
                 raise TypeError(f"[{sec}] must be a table, got {type(table).__name__}")
-            allowed = {f.name for f in dataclasses.fields(typ)}
+            if "absent" in table:
+                flag = table["absent"]
+                if not isinstance(flag, bool):
+                    raise TypeError(f"{sec}.absent = {flag!r}: expected true or false")
+                if flag and len(table) > 1:
+                    others = sorted(k for k in table if k != "absent")
+                    raise ValueError(
+                        f"[{sec}] has absent = true and also {[f'{sec}.{k}' for k in others]}: "
+                        "an absent part has no other keys"
+                    )
+                table = {k: v for k, v in table.items() if k != "absent"}
+                if flag:
+                    parts[sec] = typ(absent=True)
+                    continue
+            allowed = {f.name for f in dataclasses.fields(typ)} - {"absent"}
             if typ is Rotor:
                 allowed |= {"lock_number", "lambda_beta"}
             unknown = sorted(set(table) - allowed)
             if unknown:
+                extra = ["absent"] if sec in OPTIONAL_PARTS else []
                 raise ValueError(
                     f"unknown key(s) {[f'{sec}.{k}' for k in unknown]}: allowed in [{sec}] are "
-                    f"{sorted(allowed)}"
+                    f"{sorted(allowed) + extra}"
                 )
             for key, value in table.items():
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -334,8 +394,24 @@ class Helicopter:
         """Load and validate a TOML description (see ``jaxheli/presets/*.toml``)."""
         path = Path(path)
         try:
+            # stat first: opening a FIFO would block, and a device (/dev/zero) never ends
+            info = path.stat()
+            if stat.S_ISDIR(info.st_mode):
+                raise IsADirectoryError(path)
+            if not stat.S_ISREG(info.st_mode):
+                raise ValueError(
+                    f"{path}: not a regular file (a pipe, device or socket); give a TOML file"
+                )
+            if info.st_size > MAX_TOML_BYTES:
+                raise ValueError(
+                    f"{path}: {info.st_size:,} bytes, more than the {MAX_TOML_BYTES:,} a "
+                    "helicopter file may have"
+                )
             with path.open("rb") as fh:
-                data = tomllib.load(fh)
+                raw = fh.read(MAX_TOML_BYTES + 1)
+            if len(raw) > MAX_TOML_BYTES:
+                raise ValueError(f"{path}: more than the {MAX_TOML_BYTES:,} bytes allowed")
+            data = tomllib.loads(raw.decode("utf-8"))
         except FileNotFoundError:
             raise FileNotFoundError(f"helicopter file not found: {path}") from None
         except tomllib.TOMLDecodeError as exc:
@@ -354,7 +430,11 @@ class Helicopter:
         out: dict[str, Any] = {"name": self.name}
         for sec in PART_TYPES:
             p = getattr(self, sec)
-            out[sec] = {f.name: _plain(getattr(p, f.name)) for f in dataclasses.fields(p)}
+            if getattr(p, "absent", False):
+                out[sec] = {"absent": True}
+                continue
+            fields = [f for f in dataclasses.fields(p) if f.name != "absent"]
+            out[sec] = {f.name: _plain(getattr(p, f.name)) for f in fields}
         return out
 
     def to_toml(self, path: str | Path) -> None:
@@ -365,10 +445,18 @@ class Helicopter:
         for sec in PART_TYPES:
             p = getattr(self, sec)
             lines.append(f"[{sec}]")
+            if getattr(p, "absent", False):
+                lines += ["absent = true  # this helicopter has none", ""]
+                continue
             for f in dataclasses.fields(p):
                 v = _plain(getattr(p, f.name))
                 unit = f.metadata.get("unit", "")
-                text = repr(v) if isinstance(v, (int, float)) else _toml_string(str(v))
+                if isinstance(v, bool):
+                    text = "true" if v else "false"
+                elif isinstance(v, (int, float)):
+                    text = repr(v)
+                else:
+                    text = _toml_string(str(v))
                 comment = f"  # {unit}: {f.metadata['doc']}" if unit else f"  # {f.metadata['doc']}"
                 lines.append(f"{f.name} = {text}{comment}")
             lines.append("")
@@ -470,7 +558,13 @@ def plausibility_warnings(heli: Helicopter) -> list[str]:
         "fin.height": heli.fin.height,
         "tail_rotor.height": heli.tail_rotor.height,
     }
+
+    def present(path):
+        return not getattr(getattr(heli, path.partition(".")[0]), "absent", False)
+
     for path, v in positions.items():
+        if not present(path):
+            continue
         ratio = abs(float(v)) / R
         bad, usual = outside("offset_ratio", ratio)
         if bad:
@@ -482,6 +576,8 @@ def plausibility_warnings(heli: Helicopter) -> list[str]:
         "fin.arm": heli.fin.arm,
         "tail_rotor.arm": heli.tail_rotor.arm,
     }.items():
+        if not present(path):
+            continue
         ratio = abs(float(v)) / R
         bad, usual = outside("arm_ratio", ratio)
         if bad:
@@ -491,7 +587,7 @@ def plausibility_warnings(heli: Helicopter) -> list[str]:
     tr = heli.tail_rotor
     tip_t = float(tr.omega * tr.radius)
     bad, usual = outside("tail_tip_speed", tip_t)
-    if bad:
+    if bad and not tr.absent:
         out.append(
             f"tail_rotor.omega * tail_rotor.radius = {tip_t:.4g} m/s: implausible tip speed "
             f"({usual} m/s); is tail_rotor.radius in m and tail_rotor.omega in rad/s?"
@@ -548,6 +644,8 @@ def with_params(heli: Helicopter, values: Mapping[str, Any]) -> Helicopter:
             raise KeyError(f"unknown parameter path {path!r}: [{sec}] has {sorted(data_names)}")
         if key not in data_names:
             raise KeyError(f"{path!r} is static metadata; build a new Helicopter to change it")
+        if getattr(getattr(heli, sec), "absent", False):
+            raise KeyError(f"{path!r}: this helicopter's [{sec}] is absent")
         stored.setdefault(sec, {})[key] = value
     parts = {sec: replace(getattr(heli, sec), **kv) for sec, kv in stored.items()}
     heli = replace(heli, **parts)
@@ -558,6 +656,8 @@ def with_params(heli: Helicopter, values: Mapping[str, Any]) -> Helicopter:
         k = (lb**2 - 1.0 - 1.5 * e / (1.0 - e)) * r.blade_flap_inertia * r.omega**2
         heli = replace(heli, rotor=replace(r, hub_stiffness=k))
     if ("tailplane", "volume_ratio") in derived:
+        if heli.tailplane.absent:
+            raise KeyError("'tailplane.volume_ratio': this helicopter's [tailplane] is absent")
         vt = derived[("tailplane", "volume_ratio")]
         area = vt * heli.tailplane_reference_volume / heli.tail_arm
         heli = replace(heli, tailplane=replace(heli.tailplane, area=area))

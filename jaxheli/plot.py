@@ -8,8 +8,9 @@
 * :func:`stability_map`: the spectral abscissa or the minimum damping ratio over two design
   parameters, as a filled contour map with the stability boundary (the zero contour) drawn.
 * :func:`fig5_12`: reproduces Bramwell's Fig. 5.12 (hingeless helicopter with and without
-  tailplane, mu 0.1-0.35, non-dimensional roots) and writes ``docs/fig5_12.png``; rerun with
-  ``python -m jaxheli.plot [PATH]``.
+  tailplane, mu 0.1-0.35, non-dimensional roots) and writes it where the caller says;
+  ``python -m jaxheli.plot [PATH]`` writes ``PATH`` (default ``fig5_12.png`` in the current
+  folder; the repository's copy is ``docs/fig5_12.png``).
 
 Figures are built with :class:`matplotlib.figure.Figure` (no pyplot, no GUI backend) and
 written atomically (:func:`save_figure`).
@@ -29,7 +30,8 @@ import numpy as np
 FIG5_12_LABELS = (0.1, 0.2, 0.3, 0.35)
 #: Extent of the axes of Bramwell's Fig. 5.12: (re_min, re_max), (im_min, im_max).
 FIG5_12_WINDOW = ((-0.6, 1.0), (-0.6, 0.8))
-FIG5_12_PATH = Path(__file__).resolve().parents[1] / "docs" / "fig5_12.png"
+#: Default output of ``python -m jaxheli.plot``: in the current folder.
+FIG5_12_FILE = "fig5_12.png"
 FORMATS = (".png", ".svg", ".pdf")
 METRICS = ("abscissa", "damping")
 
@@ -384,7 +386,7 @@ def locus_figure(
     return fig
 
 
-def fig5_12(path=FIG5_12_PATH, *, preset: str = "generic_hingeless", mus=None, sweep_kw=None):
+def fig5_12(path=None, *, preset: str = "generic_hingeless", mus=None, sweep_kw=None):
     """Reproduce Bramwell's Fig. 5.12 with ``preset`` and write it to ``path`` (None: do not
     write).
 
@@ -456,12 +458,13 @@ def fig5_12(path=FIG5_12_PATH, *, preset: str = "generic_hingeless", mus=None, s
 
 
 def main(argv=None) -> int:
-    """``python -m jaxheli.plot [PATH]``: regenerate Fig. 5.12 (default docs/fig5_12.png)."""
+    """``python -m jaxheli.plot [PATH]``: draw Fig. 5.12 into ``PATH`` (default
+    ``fig5_12.png`` in the current folder)."""
     import jax
 
     jax.config.update("jax_enable_x64", True)
     argv = sys.argv[1:] if argv is None else argv
-    out = fig5_12(argv[0] if argv else FIG5_12_PATH)
+    out = fig5_12(argv[0] if argv else FIG5_12_FILE)
     print(f"wrote {out['path']} ({out['n_invalid']} invalid points)")
     return 0
 

@@ -33,6 +33,24 @@ from jaxheli.flight import Flight
 from jaxheli.helicopter import G, Helicopter
 from jaxheli.trim import Trim, trim
 
+#: SI unit of every state and input name the models use (velocities in m/s, rates in rad/s,
+#: attitudes and controls in rad; Bramwell's non-dimensional states are ratios).
+UNITS = {
+    "u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
+    "theta": "rad", "phi": "rad", "psi": "rad",
+    "B1": "rad", "A1": "rad", "theta0": "rad", "theta_t": "rad",
+    "a0": "rad", "a1": "rad", "b1": "rad", "a0_dot": "rad/s", "a1_dot": "rad/s",
+    "b1_dot": "rad/s",
+    "u_hat": "-", "w_hat": "-", "v_hat": "-", "dtheta/dtau": "-", "dphi/dtau": "-",
+    "dpsi/dtau": "-",
+}  # fmt: skip
+
+
+def units_of(names) -> tuple[str, ...]:
+    """The SI units of state or input ``names`` (see :data:`UNITS`)."""
+    return tuple(UNITS[n] for n in names)
+
+
 LONGITUDINAL_STATES = ("u", "w", "q", "theta")
 LONGITUDINAL_INPUTS = ("B1", "theta0")
 NONDIMENSIONAL_STATES = ("u_hat", "w_hat", "dtheta/dtau", "theta")

@@ -60,6 +60,7 @@ receives all results (``multihost_utils.process_allgather``); write files from p
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import io
 import json
@@ -79,9 +80,16 @@ from jax.sharding import PartitionSpec as P
 from jaxheli._pytree import check_value, replace
 from jaxheli.flight import Flight
 from jaxheli.helicopter import PART_TYPES, Helicopter, with_params
-from jaxheli.validity import InvalidPointError, point_code, trim_converged
+from jaxheli.validity import (
+    PARAMETER_OUT_OF_RANGE,
+    InvalidPointError,
+    point_code,
+    reason_names,
+    trim_converged,
+)
 from jaxheli.validity import count_reasons as _count_reasons
 from jaxheli.validity import describe as _describe_code
+from jaxheli.validity import out_of_range as _out_of_range
 from jaxheli.validity import summary as _validity_summary
 
 #: Default memory budget of a sweep (bytes): results plus the chunks in flight.
@@ -233,8 +241,11 @@ class SweepResult:
         return out
 
     def validity_summary(self, max_examples: int = 3) -> str:
-        """Text: how many points are invalid, per reason, with example coordinates."""
-        return _validity_summary(self.reasons, self.point_coords(), max_examples)
+        """Text: how many points are invalid, per reason, with example coordinates (and the
+        leaves outside their range, ``info["out_of_range"]``)."""
+        return _validity_summary(
+            self.reasons, self.point_coords(), max_examples, self.info.get("out_of_range")
+        )
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -269,6 +280,7 @@ class SweepResult:
                 for j, idx in enumerate(np.ndindex(*per)):
                     cols[f"{name}[{','.join(map(str, idx))}]"] = flat[:, j]
         cols["valid"] = np.ravel(self.valid)
+        cols["reasons"] = np.ravel(self.reasons)
         return cols
 
     def to_dataframe(self):
@@ -283,8 +295,14 @@ class SweepResult:
         return pd.DataFrame(self.columns())
 
     def to_csv(self, path) -> None:
-        """Write :meth:`columns` as CSV (complex columns split into ``_re``/``_im``),
-        atomically."""
+        """Write :meth:`columns` as CSV, one row per point, atomically.
+
+        RFC 4180 CSV through the :mod:`csv` module: names such as ``A[0,1]`` are quoted, so a
+        reader that goes by column name (``csv.DictReader``, ``pandas.read_csv``) finds every
+        column. Complex columns are split into ``NAME_re`` / ``NAME_im``; floats are written
+        with 17 significant digits (exact round trip); ``valid`` is 1 or 0, ``reasons`` the
+        reason code and ``reason_names`` its names joined by ``;`` (empty when valid, see
+        :mod:`jaxheli.validity`)."""
         from jaxheli.io import atomic_write_text
 
         names, data = [], []
@@ -294,11 +312,14 @@ class SweepResult:
                 data += [v.real, v.imag]
             else:
                 names.append(k)
-                data.append(v.astype(float) if v.dtype == bool else v)
-        table = np.column_stack(data) if data else np.zeros((0, 0))
+                data.append(v.astype(int) if v.dtype == bool else v)
+        names.append("reason_names")
+        data.append(np.array([";".join(reason_names(c)) for c in np.ravel(self.reasons)]))
         buf = io.StringIO()
-        buf.write(",".join(names) + "\n")
-        np.savetxt(buf, table, delimiter=",", fmt="%.17g")
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(names)
+        for row in zip(*data, strict=True):
+            writer.writerow([_csv_cell(x) for x in row])
         atomic_write_text(path, buf.getvalue())
 
     def to_npz(self, path) -> None:
@@ -338,6 +359,12 @@ class SweepResult:
         if meta["structure"] == "array":
             values = vals["value"]
         return cls(tuple(meta["axes"]), coords, values, valid, meta["mode"], meta["info"], reasons)
+
+
+def _csv_cell(x) -> str:
+    if isinstance(x, (np.floating, float)):
+        return repr(float(x))  # shortest exact round trip; nan, inf as Python writes them
+    return str(x)
 
 
 def _named_leaves(values) -> list[tuple[str, Any]]:
@@ -844,6 +871,12 @@ def sweep(
 
     values = jax.tree.unflatten(out_treedef, [r.reshape(shape + r.shape[1:]) for r in results])
     valid = codes == 0
+    out_of_range_lines = []
+    flagged = np.flatnonzero(codes & PARAMETER_OUT_OF_RANGE)
+    if flagged.size:  # name the leaves, on the host, from the flagged points' own values
+        varying = touched(flagged)
+        leaves = [varying.get(i, x) for i, x in enumerate(base_leaves)]
+        out_of_range_lines = _out_of_range(*jax.tree.unflatten(treedef, leaves))
     info = {
         "n_points": n_points,
         "chunk_size": C,
@@ -865,6 +898,7 @@ def sweep(
         "points_per_s": n_points / run_s if run_s > 0 else float("inf"),
         "n_invalid": int(n_points - np.count_nonzero(valid)),
         "reason_counts": _count_reasons(codes),
+        "out_of_range": out_of_range_lines,
     }  # fmt: skip
     return SweepResult(axes, coords, values, valid.reshape(shape), mode, info, codes.reshape(shape))
 

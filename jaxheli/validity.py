@@ -17,6 +17,14 @@ reason                  bit    meaning
 ``flap_bandwidth``      16     a root in a ``roots`` output is faster than
                                :data:`BANDWIDTH_FRACTION` gamma Omega / 16 (1/s), the flap
                                regressing mode: quasi-static flapping is invalid (MODEL.md 8)
+``blade_stall``         64     a ``thrust`` output (N) gives a blade loading ``C_T / s``
+                               above :data:`CT_SOLIDITY_MAX` (0.2, a mean blade lift
+                               coefficient ``6 C_T / s`` of 1.2): the blades would stall, so
+                               the rotor's linear aerodynamics do not hold
+``parameter_out_of_``   32     a leaf of the helicopter or the flight condition is outside
+``range``                      its documented range (the range a part's constructor checks;
+                               traced values built by :func:`jaxheli.with_params` are not
+                               checked there): :func:`out_of_range` names the leaves
 ======================  =====  ============================================================
 
 :func:`point_code` computes the code (traceable); :func:`reason_names` and :func:`describe`
@@ -35,6 +43,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxheli._pytree import leaf_fields, range_text
 from jaxheli.trim import trim_tolerance
 
 #: Reason bits, in the order they are reported.
@@ -43,12 +52,16 @@ NONFINITE = 2
 HIGH_ADVANCE_RATIO = 4
 REVERSED_FLOW = 8
 FLAP_BANDWIDTH = 16
+PARAMETER_OUT_OF_RANGE = 32
+BLADE_STALL = 64
 REASONS: dict[str, int] = {
     "trim_failed": TRIM_FAILED,
     "nonfinite": NONFINITE,
     "high_advance_ratio": HIGH_ADVANCE_RATIO,
     "reversed_flow": REVERSED_FLOW,
     "flap_bandwidth": FLAP_BANDWIDTH,
+    "parameter_out_of_range": PARAMETER_OUT_OF_RANGE,
+    "blade_stall": BLADE_STALL,
 }
 #: One line per reason, for reports and error messages.
 REASON_TEXT: dict[str, str] = {
@@ -58,6 +71,9 @@ REASON_TEXT: dict[str, str] = {
     "reversed_flow": "advance ratio |mu| > 1: reversed flow covers the retreating blade",
     "flap_bandwidth": "a root is faster than the flap regressing mode (gamma Omega / 16): "
     "quasi-static flapping invalid",
+    "parameter_out_of_range": "a helicopter or flight parameter is outside its documented range",
+    "blade_stall": "blade loading C_T/s above 0.2: the blades would stall (linear aerodynamics "
+    "invalid)",
 }
 #: Advance ratio beyond which a point is flagged ``high_advance_ratio``.
 MU_MAX = 0.5
@@ -65,6 +81,10 @@ MU_MAX = 0.5
 MU_REVERSED = 1.0
 #: A root with ``|lambda| > BANDWIDTH_FRACTION gamma Omega / 16`` is flagged ``flap_bandwidth``.
 BANDWIDTH_FRACTION = 1.0
+#: Largest blade loading ``C_T / s`` (thrust coefficient over solidity) before ``blade_stall``:
+#: a mean blade lift coefficient ``6 C_T / s`` of 1.2, about the stall of the sections a
+#: constant lift slope describes; real rotors stay below about 0.12-0.15 in forward flight.
+CT_SOLIDITY_MAX = 0.2
 
 
 def trim_converged(t) -> jax.Array:
@@ -85,19 +105,79 @@ def _key_name(k) -> str:
     return str(k)
 
 
+def _range_checks(heli, flight) -> list[tuple[str, str, Any]]:
+    """``(path, what it must satisfy, ok)`` of every leaf of ``heli`` and ``flight`` with a
+    documented range, and of the constraints between leaves (solidity, inertia); ``ok`` is a
+    boolean array (NumPy for concrete leaves, traced inside ``jit``)."""
+    items = _leaves(heli, flight)
+    xp = np if all(_concrete(v) for _, v, _ in items) else jnp
+    checks = []
+    for path, value, meta in items:
+        v = xp.asarray(value)
+        ok = xp.isfinite(v)
+        for key, op in (("gt", xp.greater), ("ge", xp.greater_equal), ("lt", xp.less),
+                        ("le", xp.less_equal)):  # fmt: skip
+            if meta.get(key) is not None:
+                ok = ok & op(v, meta[key])
+        checks.append((path, range_text(meta), ok))
+    r, m = heli.rotor, heli.mass
+    solidity = r.blades * xp.asarray(r.chord) / (np.pi * xp.asarray(r.radius))
+    checks.append(("rotor.chord", "solidity b c / (pi R) < 1", solidity < 1.0))
+    ixz2 = xp.asarray(m.Ixz) ** 2
+    checks.append(("mass.Ixz", "Ixz^2 < Ixx Izz", ixz2 < xp.asarray(m.Ixx) * xp.asarray(m.Izz)))
+    return checks
+
+
+def _leaves(heli, flight) -> list[tuple[str, Any, dict]]:
+    return leaf_fields(heli) + (leaf_fields(flight, "flight.") if flight is not None else [])
+
+
+def _concrete(v) -> bool:
+    return not isinstance(v, jax.core.Tracer)
+
+
+def parameters_in_range(heli, flight=None) -> jax.Array:
+    """Whether every leaf of ``heli`` (and ``flight``) is inside its documented range, the
+    range its part's constructor checks (traceable: the check for values that
+    :func:`jaxheli.with_params` set without validation, inside ``jit``/``vmap``)."""
+    ok = jnp.asarray(True)
+    for _, _, leaf_ok in _range_checks(heli, flight):
+        ok = ok & jnp.all(jnp.asarray(leaf_ok))
+    return ok
+
+
+def out_of_range(heli, flight=None) -> list[str]:
+    """Lines naming each leaf of ``heli`` (and ``flight``) outside its documented range, with
+    its value (the first offending one for arrays) and the range; ``[]`` when all are in
+    range. Concrete values only (call it outside ``jit``)."""
+    lines = []
+    leaves = {p: (v, m) for p, v, m in _leaves(heli, flight)}
+    for path, text, ok in _range_checks(heli, flight):
+        ok = np.asarray(ok)
+        if np.all(ok):
+            continue
+        value, meta = leaves[path]
+        v = np.broadcast_to(np.asarray(value, dtype=float), ok.shape)[~ok].ravel()[0]
+        lines.append(f"{path} = {v:g} {meta.get('unit', '')}".rstrip() + f" (must be {text})")
+    return lines
+
+
 def point_code(heli, flight, out: Any = None) -> jax.Array:
     """The reason code (int32 scalar, 0 = valid) of one point; traceable (jit, vmap, grad-free).
 
     ``heli``, ``flight``: the point's :class:`~jaxheli.Helicopter` and :class:`~jaxheli.Flight`
     (scalar leaves). ``out``: what was computed there, a pytree; leaves named ``converged``
     (last key of their path) are trim flags, a leaf named ``roots`` (complex, 1/s) is checked
-    against the flap bandwidth, every floating-point leaf must be finite.
+    against the flap bandwidth, one named ``thrust`` (main-rotor thrust, N) against the blade
+    loading, every floating-point leaf must be finite; the leaves of ``heli`` and ``flight``
+    must be inside their documented ranges.
     """
     code = jnp.zeros((), jnp.int32)
     omega_r = heli.rotor.omega * heli.rotor.radius
     mu = jnp.abs(flight.speed) / omega_r
     code = code | jnp.where(mu > MU_MAX, HIGH_ADVANCE_RATIO, 0)
     code = code | jnp.where(mu > MU_REVERSED, REVERSED_FLOW, 0)
+    code = code | jnp.where(parameters_in_range(heli, flight), 0, PARAMETER_OUT_OF_RANGE)
     if out is None:
         return code
     flat, _ = jax.tree_util.tree_flatten_with_path(out)
@@ -109,6 +189,10 @@ def point_code(heli, flight, out: Any = None) -> jax.Array:
             continue
         if jnp.issubdtype(leaf.dtype, jnp.inexact):
             code = code | jnp.where(jnp.all(jnp.isfinite(leaf)), 0, NONFINITE)
+        if name == "thrust":
+            r = heli.rotor
+            c_t = leaf / (flight.density * r.disc_area * r.tip_speed**2)
+            code = code | jnp.where(jnp.all(c_t / r.solidity <= CT_SOLIDITY_MAX), 0, BLADE_STALL)
         if name == "roots" and jnp.issubdtype(leaf.dtype, jnp.inexact):
             bound = BANDWIDTH_FRACTION * heli.rotor.lock_number(flight.density) * heli.rotor.omega
             bound = bound / 16.0
@@ -139,10 +223,16 @@ def count_reasons(codes) -> dict[str, int]:
     return {name: int(np.count_nonzero(codes & bit)) for name, bit in REASONS.items()}
 
 
-def summary(codes, coords: Mapping[str, np.ndarray] | None = None, max_examples: int = 3) -> str:
+def summary(
+    codes,
+    coords: Mapping[str, np.ndarray] | None = None,
+    max_examples: int = 3,
+    out_of_range_lines: list[str] | None = None,
+) -> str:
     """Text report: how many points are invalid, per reason, and where (the first
     ``max_examples`` points of each reason with their coordinates, ``coords`` mapping names to
-    arrays of the shape of ``codes``)."""
+    arrays of the shape of ``codes``); ``out_of_range_lines`` (from :func:`out_of_range`)
+    name the leaves behind ``parameter_out_of_range``."""
     codes = np.asarray(codes).astype(np.int64)
     n = codes.size
     bad = int(np.count_nonzero(codes))
@@ -155,6 +245,8 @@ def summary(codes, coords: Mapping[str, np.ndarray] | None = None, max_examples:
         if not count:
             continue
         lines.append(f"  {name}: {count:,} ({REASON_TEXT[name]})")
+        if name == "parameter_out_of_range":
+            lines += [f"    {line}" for line in out_of_range_lines or []]
         where = np.flatnonzero(codes.ravel() & REASONS[name])[:max_examples]
         for i in where:
             if coords:

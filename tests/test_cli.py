@@ -14,6 +14,7 @@ import pytest
 
 import jaxheli
 from jaxheli import cli
+from jaxheli.cli import _roots as cli_roots
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -95,7 +96,10 @@ def test_roots_on_a_preset_prints_three_speed_blocks(capsys):
 
     # The numbers are the library's: trim and the least stable root at 20 kt (the CLI's
     # compiled function, reused so as not to compile again, at an independently built Flight).
-    model, _ = cli._analyse_fn()(jaxheli.presets.load("bo105"), jaxheli.Flight.from_knots(20.0))
+    model, _, code = cli_roots._analyse_fn()(
+        jaxheli.presets.load("bo105"), jaxheli.Flight.from_knots(20.0)
+    )
+    assert int(code) == 0
     lam = np.asarray(jaxheli.roots(model.A))
     block20 = out.split("V = 20 kt")[1].split("V = 40 kt")[0]
     theta0 = np.degrees(float(model.trim.theta0))
@@ -141,10 +145,10 @@ def test_roots_from_toml_path_matches_preset(capsys, bo105_toml):
 
 def test_roots_compiles_once_for_many_speeds(capsys):
     run(capsys, "roots", "bo105", "--speed", "10", "--summary")
-    size = cli._analyse_fn()._cache_size()
+    size = cli_roots._analyse_fn()._cache_size()
     rc, out, _ = run(capsys, "roots", "bo105", "--speed", "5:35:10", "--summary")
     assert rc == 0 and len(out.strip().splitlines()) == 2 + 4
-    assert cli._analyse_fn()._cache_size() == size
+    assert cli_roots._analyse_fn()._cache_size() == size
 
 
 def test_density_and_climb_angle_are_used(capsys):
@@ -161,18 +165,19 @@ def test_density_and_climb_angle_are_used(capsys):
 
 
 def test_not_converged_trim_is_flagged_and_exits_1(capsys, monkeypatch):
-    analyse = cli._analyse_fn()
+    analyse = cli_roots._analyse_fn()
 
     def failing(heli, flight):
-        model, lam = analyse(heli, flight)
+        model, lam, code = analyse(heli, flight)
         trim = model.trim._replace(converged=np.bool_(False), residual=np.float64(0.5))
-        return model._replace(trim=trim), lam
+        return model._replace(trim=trim), lam, code
 
-    monkeypatch.setattr(cli, "_analyse_fn", lambda axis="longitudinal": failing)
+    monkeypatch.setattr(cli_roots, "_analyse_fn", lambda kind="longitudinal": failing)
     rc, out, err = run(capsys, "roots", "bo105", "--speed", "0:20:20")
     assert rc == 1
     assert out.count("trim: NOT CONVERGED (residual 0.5)") == 2
-    assert "NOT CONVERGED at 2 of 2" in err
+    assert out.count("validity: INVALID (code 1): trim_failed") == 2
+    assert "2 of 2 speed(s) invalid" in err and "trim NOT CONVERGED at 0, 20 kt" in err
     rc, out, _ = run(capsys, "roots", "bo105", "--speed", "20", "--summary")
     assert rc == 1 and "NOT CONVERGED" in out.splitlines()[2]
 
@@ -244,12 +249,12 @@ def test_python_dash_m_runs_the_cli():
     ("axis", "states", "expected"),
     [("lateral", 5, "pedal theta_t"), ("coupled", 8, "coupled body-axis model")],
 )
-def test_roots_axis_lateral_and_coupled(capsys, axis, states, expected):
+def test_roots_model_lateral_and_coupled(capsys, axis, states, expected):
     import jax
 
     import jaxheli
 
-    rc, out, err = run(capsys, "roots", "uh60a", "--speed", "20", "--axis", axis)
+    rc, out, err = run(capsys, "roots", "uh60a", "--speed", "20", "--model", axis)
     assert rc == 0, err
     assert expected in out and f"roots of A ({axis})" in out
     block = out.split(f"roots of A ({axis}):")[1].split("\n\n")[0].strip().splitlines()
@@ -269,7 +274,7 @@ def test_roots_axis_lateral_and_coupled(capsys, axis, states, expected):
     ],
 )
 def test_roots_tables_name_the_modes(capsys, axis, expected):
-    rc, out, err = run(capsys, "roots", "uh60a", "--speed", "100", "--axis", axis)
+    rc, out, err = run(capsys, "roots", "uh60a", "--speed", "100", "--model", axis)
     assert rc == 0, err
     head = "roots of A:" if axis == "longitudinal" else f"roots of A ({axis}):"
     block = out.split(head)[1].split("\n\n")[0].strip().splitlines()
@@ -278,6 +283,119 @@ def test_roots_tables_name_the_modes(capsys, axis, expected):
     assert expected <= named, named
 
 
-def test_roots_bad_axis_is_one_line_error(capsys):
-    rc, out, err = run(capsys, "roots", "uh60a", "--speed", "20", "--axis", "vertical")
+def test_roots_bad_model_is_one_line_error(capsys):
+    rc, out, err = run(capsys, "roots", "uh60a", "--speed", "20", "--model", "vertical")
     assert rc == 2 and err.count("\n") == 1 and err.startswith("jaxheli: error:")
+
+
+# --------------------------------------------------------------------------- validity
+@pytest.fixture(scope="module")
+def odd_tomls(tmp_path_factory):
+    """Helicopters the model accepts as input but cannot describe: a pitch inertia that makes
+    the body faster than the flapping, and a mass no rotor lifts without stalling."""
+    d = tmp_path_factory.mktemp("odd")
+    text = (ROOT / "jaxheli" / "presets" / "bo105.toml").read_text()
+    light = re.sub(r"(?m)^Iyy = [^\n#]+", "Iyy = 1e-12", text, count=1)
+    heavy = re.sub(r"(?m)^mass = [^\n#]+", "mass = 1e9", text, count=1)
+    assert light != text and heavy != text
+    (d / "light.toml").write_text(light)
+    (d / "heavy.toml").write_text(heavy)
+    return d
+
+
+@pytest.mark.parametrize(
+    ("target", "where", "reason"),
+    [
+        ("generic_hingeless", "250", "high_advance_ratio"),
+        ("{odd}/light.toml", "0, 20", "flap_bandwidth"),
+        ("{odd}/heavy.toml", "0, 20", "blade_stall"),
+    ],
+)
+@pytest.mark.parametrize("summary", [False, True])
+def test_points_outside_the_model_are_shown_and_exit_1(
+    capsys, odd_tomls, target, where, reason, summary
+):
+    target = target.replace("{odd}", str(odd_tomls))
+    last = where.split(", ")[-1]
+    argv = ["roots", target, "--speed", f"0,{last}"] + (["--summary"] if summary else [])
+    rc, out, err = run(capsys, *argv)
+    assert rc == 1
+    assert "invalid, results there are not valid: " in err
+    assert f"{reason} at {where} kt" in err
+    assert "Traceback" not in err
+    if "odd" in target:  # the load's plausibility warning, as a one-line message
+        assert "jaxheli: warning: " in err
+    if summary:
+        header, *rows = out.strip().splitlines()[1:]
+        col = header.index("validity")
+        if reason == "high_advance_ratio":  # hover is fine there
+            assert rows[0][col:].split()[0] == "valid"
+        assert reason in rows[1][col:].split()[0].split("+")
+    else:
+        assert "validity: INVALID" in out and f"WARNING: {reason}:" in out
+        assert "WARNING: invalid point" in out  # under the roots table too
+
+
+# --------------------------------------------------------------------------- machine-readable
+def test_roots_json_holds_roots_units_and_validity(capsys):
+    import json
+
+    rc, out, err = run(capsys, "roots", "bo105", "--speed", "0:40:20", "--format", "json")
+    assert rc == 0, err
+    doc = json.loads(out)
+    assert [p["speed_kt"] for p in doc["points"]] == [0, 20, 40]
+    model, lam, _ = cli_roots._analyse_fn()(jaxheli.presets.load("bo105"),
+                                            jaxheli.Flight.from_knots(40.0))  # fmt: skip
+    point = doc["points"][2]
+    assert point["valid"] is True and point["reasons"] == 0 and point["reason_names"] == []
+    assert point["trim"]["theta0"]["unit"] == "rad"
+    assert point["trim"]["theta0"]["value"] == float(model.trim.theta0)
+    assert point["derivatives"]["Mq"] == {"value": float(model.derivatives.Mq), "unit": "1/s"}
+    lam = np.asarray(lam)
+    assert [r["real_1_s"] for r in point["roots"]] == lam.real.tolist()
+    assert [r["imag_rad_s"] for r in point["roots"]] == lam.imag.tolist()
+    assert all({"damping_ratio", "natural_frequency_rad_s", "period_s", "mode"} <= set(r)
+               for r in point["roots"])  # fmt: skip
+    assert point["states"] == ["u", "w", "q", "theta"]
+
+
+def test_roots_csv_round_trips_by_column_name(capsys):
+    import csv
+    import io
+
+    rc, out, err = run(capsys, "roots", "generic_hingeless", "--speed", "0,250", "--format", "csv")
+    assert rc == 1  # 250 kt is beyond the model: flagged, still written
+    rows = list(csv.DictReader(io.StringIO(out)))
+    assert len(rows) == 8  # one a root
+    assert {r["speed_kt"] for r in rows} == {"0.0", "250.0"}
+    fast = [r for r in rows if r["speed_kt"] == "250.0"]
+    assert all(r["valid"] == "0" and "high_advance_ratio" in r["reason_names"] for r in fast)
+    assert all(r["valid"] == "1" for r in rows if r["speed_kt"] == "0.0")
+    float(rows[0]["real_1_s"]), float(rows[0]["natural_frequency_rad_s"])
+
+
+@pytest.mark.parametrize("fmt", ["json", "npz", "mat"])
+def test_export_writes_the_model_with_names_and_units(capsys, tmp_path, fmt):
+    import json
+
+    path = tmp_path / f"m.{fmt}"
+    rc, out, err = run(capsys, "export", "bo105", "--speed", "40", "-o", str(path))
+    assert rc == 0, err
+    model, _, _ = cli_roots._analyse_fn()(jaxheli.presets.load("bo105"),
+                                          jaxheli.Flight.from_knots(40.0))  # fmt: skip
+    if fmt == "json":
+        data = json.loads(path.read_text())
+        A, states, units = np.array(data["A"]), data["states"], data["state_units"]
+    elif fmt == "npz":
+        with np.load(path) as z:
+            A, states, units = z["A"], z["states"].tolist(), z["state_units"].tolist()
+            assert json.loads(str(z["meta"]))["trim_units"]["theta0"] == "rad"
+    else:
+        scipy_io = pytest.importorskip("scipy.io")
+        m = scipy_io.loadmat(path)
+        A = m["A"]
+        states = [str(x[0]) for x in m["states"].ravel()]
+        units = [str(x[0]) for x in m["state_units"].ravel()]
+    np.testing.assert_array_equal(A, np.asarray(model.A))
+    assert states == ["u", "w", "q", "theta"]
+    assert units == ["m/s", "m/s", "rad/s", "rad"]

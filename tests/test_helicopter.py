@@ -347,10 +347,72 @@ def test_missing_required_section(sec):
         build(remove=[sec])
 
 
-def test_optional_sections_default():
-    h = build(remove=["fuselage", "tailplane", "fin", "tail_rotor"])
-    assert h.tailplane.area == 0.0
-    assert h.fin == h.fin and h.tail_rotor.radius == 1.0
+@pytest.mark.parametrize("sec", ["fuselage", "tailplane", "fin", "tail_rotor"])
+def test_missing_part_section_is_an_error_naming_it(sec):
+    # a part the file does not describe is never invented with made-up numbers
+    with pytest.raises(ValueError, match=rf"missing section \[{sec}\].*absent = true"):
+        build(remove=[sec])
+
+
+@pytest.mark.parametrize("sec", ["fuselage", "tailplane", "fin", "tail_rotor"])
+def test_absent_part_declared_in_so_many_words(sec, tmp_path):
+    data = preset_dict()
+    data[sec] = {"absent": True}
+    h = Helicopter.from_dict(data)
+    assert getattr(h, sec).absent
+    assert all(not getattr(h, s).absent for s in ("fuselage", "tailplane", "fin", "tail_rotor")
+               if s != sec)  # fmt: skip
+    # the absent part contributes no load: the loads equal those without that part's numbers
+    full = presets.load("generic_hingeless")
+    vel, omega = jnp.array([30.0, 2.0, 3.0]), jnp.array([0.1, 0.2, 0.05])
+    controls = jnp.array([0.15, 0.01, -0.02, 0.1])
+    got = jaxheli.body_loads(h, 1.225, vel, omega, controls)
+    parts = {
+        "fuselage": lambda: jaxheli.airframe.fuselage_loads(full, 1.225, vel, omega),
+        "tailplane": lambda: jaxheli.airframe.tailplane_loads(
+            full, 1.225, vel, omega, jaxheli.body_loads(full, 1.225, vel, omega, controls)
+            .rotor.lambda_i * full.rotor.omega * full.rotor.radius
+        ),
+        "fin": lambda: jaxheli.airframe.fin_loads(full, 1.225, vel, omega),
+        "tail_rotor": lambda: jaxheli.airframe.tail_rotor_loads(
+            full, 1.225, vel, omega, controls[3]
+        ),
+    }
+    f_part, m_part = parts[sec]()
+    ref = jaxheli.body_loads(full, 1.225, vel, omega, controls)
+    np.testing.assert_allclose(got.force, ref.force - f_part, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(got.moment, ref.moment - m_part, rtol=1e-12, atol=1e-9)
+    # TOML round trip keeps the declaration
+    out = tmp_path / "h.toml"
+    h.to_toml(out)
+    assert "absent = true" in out.read_text()
+    back = Helicopter.from_toml(out)
+    assert getattr(back, sec).absent
+    assert jax.tree_util.tree_structure(back) == jax.tree_util.tree_structure(h)
+    # and the structure differs from the full helicopter's (a static switch)
+    assert jax.tree_util.tree_structure(h) != jax.tree_util.tree_structure(full)
+
+
+def test_absent_part_with_other_keys_or_a_non_boolean_flag():
+    data = preset_dict()
+    data["tailplane"]["absent"] = True
+    with pytest.raises(ValueError, match=r"absent = true and also .*tailplane.area"):
+        Helicopter.from_dict(data)
+    data["tailplane"] = {"absent": "yes"}
+    with pytest.raises(TypeError, match=r"tailplane.absent = 'yes'"):
+        Helicopter.from_dict(data)
+    data = preset_dict()
+    data["fin"]["absent"] = False  # explicit "present" is fine
+    assert not Helicopter.from_dict(data).fin.absent
+
+
+def test_parameters_of_an_absent_part_cannot_be_set(heli):
+    data = preset_dict()
+    data["tailplane"] = {"absent": True}
+    h = Helicopter.from_dict(data)
+    for path in ("tailplane.area", "tailplane.volume_ratio"):
+        with pytest.raises(KeyError, match="absent"):
+            with_params(h, {path: 0.1})
 
 
 def test_missing_required_key_names_it():
@@ -798,3 +860,11 @@ def test_flight_grad_and_jit(heli):
     assert float(g.speed) == pytest.approx(1 / (35.63 * 6.4), rel=1e-14)
     mu = jax.jit(lambda m: Flight.from_advance_ratio(heli, m).speed)(0.2)
     assert float(mu) == pytest.approx(0.2 * 35.63 * 6.4, rel=1e-14)
+
+
+def test_full_trim_without_a_tail_rotor_is_an_error_naming_it():
+    data = preset_dict()
+    data["tail_rotor"] = {"absent": True}
+    h = Helicopter.from_dict(data)
+    with pytest.raises(ValueError, match=r"\[tail_rotor\] is absent.*lateral=False"):
+        jaxheli.trim(h, Flight(speed=20.0))

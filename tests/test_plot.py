@@ -135,6 +135,20 @@ def test_fig5_12_trend_tailplane_moves_least_stable_root_towards_stability(fig51
     assert np.all(np.diff(without) > 0) and without[-1] > 0.5
 
 
+def test_library_writes_only_where_told(monkeypatch, tmp_path):
+    import inspect
+
+    assert inspect.signature(plot.fig5_12).parameters["path"].default is None
+    # the command's default output is the current folder, never the installed package's
+    seen = {}
+    monkeypatch.setattr(plot, "fig5_12", lambda path: seen.setdefault("path", path)
+                        and {"path": path, "n_invalid": 0})  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    assert plot.main([]) == 0
+    assert Path(seen["path"]) == Path("fig5_12.png")
+    assert not Path(seen["path"]).is_absolute()
+
+
 def test_shipped_fig5_12():
     path = ROOT / "docs" / "fig5_12.png"
     assert path.exists(), "regenerate with: python -m jaxheli.plot docs/fig5_12.png"

@@ -7,6 +7,7 @@ once, at the sweep's smallest chunk size, and shared with ``test_plot.py``.
 
 from __future__ import annotations
 
+import csv
 import importlib
 import json
 import os
@@ -322,22 +323,72 @@ def test_single_array_output_round_trip(tmp_path):
     res.to_npz(tmp_path / "a.npz")
     back = S.SweepResult.from_npz(tmp_path / "a.npz")
     np.testing.assert_array_equal(back.values, res.values)
-    assert list(res.columns()) == ["rotor.lambda_beta", "speed", "value", "valid"]
+    assert list(res.columns()) == ["rotor.lambda_beta", "speed", "value", "valid", "reasons"]
+
+
+def _read_csv(path):
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    assert all(len(r) == len(header) for r in body), "every row has one field per column"
+    with open(path, newline="") as fh:
+        return header, list(csv.DictReader(fh))
 
 
 def test_csv_columns(grid, tmp_path):
     path = tmp_path / "grid.csv"
     grid.to_csv(path)
-    header = path.read_text().splitlines()[0].split(",")
+    header, rows = _read_csv(path)
     assert header[:3] == list(grid.axes)
-    assert "roots[0]_re" in header and "roots[2]_im" in header and header[-1] == "valid"
-    table = np.loadtxt(path, delimiter=",", skiprows=1)
-    assert table.shape == (grid.n_points, len(header))
+    assert "roots[0]_re" in header and "roots[2]_im" in header
+    assert header[-3:] == ["valid", "reasons", "reason_names"]
+    assert len(rows) == grid.n_points
     flat = grid["roots"].reshape(-1, 3)
-    np.testing.assert_array_equal(table[:, header.index("roots[1]_im")], flat[:, 1].imag)
+    np.testing.assert_array_equal([float(r["roots[1]_im"]) for r in rows], flat[:, 1].imag)
     speeds = grid.point_coords()["speed"].ravel()
-    np.testing.assert_array_equal(table[:, header.index("speed")], speeds)
-    assert table[:, -1].sum() == grid.n_points - grid.n_invalid
+    np.testing.assert_array_equal([float(r["speed"]) for r in rows], speeds)
+    assert sum(int(r["valid"]) for r in rows) == grid.n_points - grid.n_invalid
+    assert [int(r["reasons"]) for r in rows] == grid.reasons.ravel().tolist()
+
+
+def test_csv_round_trip_by_name_with_matrix_outputs_and_reasons(tmp_path):
+    # names such as A[0,1] hold commas: the file must still be read right by column name
+    n = 5
+    rng = np.random.default_rng(3)
+    values = {
+        "A": rng.normal(size=(n, 2, 3)),
+        "roots": rng.normal(size=(n, 2)) + 1j * rng.normal(size=(n, 2)),
+        "converged": np.array([True, False, True, True, True]),
+    }
+    reasons = np.array([0, 1, 0, 4 | 32, 0], np.int32)
+    res = S.SweepResult(
+        axes=("speed",), coords={"speed": np.linspace(0, 40, n)}, values=values,
+        valid=reasons == 0, reasons=reasons,
+    )  # fmt: skip
+    path = tmp_path / "m.csv"
+    res.to_csv(path)
+    header, rows = _read_csv(path)
+    assert len(header) == 1 + 6 + 4 + 1 + 3
+    for i, row in enumerate(rows):
+        assert float(row["speed"]) == res.coords["speed"][i]
+        for j in range(2):
+            for k in range(3):
+                assert float(row[f"A[{j},{k}]"]) == values["A"][i, j, k]
+            assert float(row[f"roots[{j}]_re"]) == values["roots"][i, j].real
+            assert float(row[f"roots[{j}]_im"]) == values["roots"][i, j].imag
+        assert int(row["converged"]) == int(values["converged"][i])
+        assert int(row["valid"]) == int(reasons[i] == 0)
+        assert int(row["reasons"]) == reasons[i]
+    assert [r["reason_names"] for r in rows] == [
+        "", "trim_failed", "", "high_advance_ratio;parameter_out_of_range", ""
+    ]  # fmt: skip
+    try:
+        import pandas as pd
+    except ImportError:
+        return
+    df = pd.read_csv(path)
+    np.testing.assert_array_equal(df["A[1,2]"], values["A"][:, 1, 2])
+    np.testing.assert_array_equal(df["reasons"], reasons)
 
 
 def test_dataframe_with_and_without_pandas(grid, monkeypatch):

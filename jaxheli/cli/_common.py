@@ -1,0 +1,320 @@
+"""What every ``jaxheli`` command shares: errors, exit statuses, input parsing, the options
+defined once (``--speed``, ``--density``, ``--climb-angle``, ``--model``), output checks.
+
+A command added by another package (``optim`` adds ``optimise`` and ``demo``) uses these
+through :mod:`jaxheli.cli`."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+PROG = "jaxheli"
+
+#: Largest number of speeds one ``--speed`` may expand to.
+MAX_SPEEDS = 10_000
+
+#: Exit statuses of every command.
+EXIT_OK = 0
+EXIT_INVALID = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+EXIT_STATUS_HELP = """exit status:
+  0    success: every point trimmed and inside the model (optimise: the design is feasible)
+  1    ran, but some point did not trim, is outside the model's validity (a reason code of
+       jaxheli.validity, shown per point), or the optimised design is infeasible
+  2    bad input (one line on stderr starting 'jaxheli: error:'); nothing was computed
+  130  interrupted (Ctrl-C); optimise says where its last checkpoint is
+A traceback is a bug in jaxheli: please report it."""
+
+
+class InputError(Exception):
+    """Bad user input: reported as one ``jaxheli: error:`` line, exit status 2."""
+
+
+class Interrupted(Exception):
+    """Ctrl-C during a command that has something to say about it (where its last
+    checkpoint is): exit status 130 with that note."""
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's formatter, with the exit-status table kept as written."""
+
+    def _fill_text(self, text, width, indent):
+        if text.startswith("exit status:"):
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors raise :class:`InputError` instead of exiting."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        raise InputError(message)
+
+
+def one_line(message: object) -> str:
+    """``message`` on one line (whitespace runs collapsed)."""
+    return " ".join(str(message).split())
+
+
+# --------------------------------------------------------------------------- numbers
+def parse_number(text: str, what: str) -> float:
+    """A finite float from ``text``; ``what`` starts the error message."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{what}: {text.strip()!r} is not a number") from None
+    if not math.isfinite(value):
+        raise InputError(f"{what}: {text.strip()!r} is not a finite number")
+    return value
+
+
+def parse_positive(text: str, what: str) -> float:
+    """A finite float > 0."""
+    v = parse_number(text, what)
+    if v <= 0:
+        raise InputError(f"{what}: {text.strip()!r} must be positive")
+    return v
+
+
+def parse_count(text: str, what: str, *, minimum: int = 1, limit: int | None = None) -> int:
+    """An integer in ``[minimum, limit]``, the limit named in the message."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise InputError(f"{what}: {text!r} is not an integer") from None
+    if v < minimum:
+        raise InputError(f"{what}: must be at least {minimum}, got {v}")
+    if limit is not None and v > limit:
+        raise InputError(f"{what}: {v:,} is more than the {limit:,} allowed")
+    return v
+
+
+def parse_values(
+    text: str, what: str, *, limit: int = 1_000_000, unit: str = "", noun: str = "values"
+) -> list[float]:
+    """Numbers from ``START:STOP:STEP`` (STOP included when it lies on the grid), a comma list
+    ``a,b,c`` or a single number; at most ``limit`` of them. ``what`` starts every error
+    message, ``unit`` (e.g. ``" (knots)"``) and ``noun`` word it."""
+    spec = text.strip()
+    if not spec:
+        raise InputError(f"{what}: empty")
+    if ":" in spec:
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise InputError(f"{what}: expected START:STOP:STEP{unit}, a comma list or a number")
+        start, stop, step = (parse_number(p, what) for p in parts)
+        if step == 0.0:
+            raise InputError(f"{what}: STEP must not be zero")
+        if (stop - start) * step < 0:
+            raise InputError(f"{what}: STEP {step:g} does not lead from {start:g} to {stop:g}")
+        count = math.floor((stop - start) / step + 1e-9) + 1
+        if count > limit:
+            raise InputError(f"{what}: {count} {noun}, at most {limit} allowed")
+        # round away the float noise of start + i step (0.1 + 0.2...)
+        return [round(start + i * step, 12) + 0.0 for i in range(count)]
+    items = spec.split(",")
+    if len(items) > limit:
+        raise InputError(f"{what}: {len(items)} {noun}, at most {limit} allowed")
+    out = []
+    for item in items:
+        if not item.strip():
+            raise InputError(f"{what}: empty item in the comma list")
+        out.append(parse_number(item, what))
+    return out
+
+
+def parse_speeds(text: str) -> list[float]:
+    """Speeds in knots from ``START:STOP:STEP`` (STOP included when it lies on the grid), a
+    comma list ``0,40,80`` or a single number."""
+    return parse_values(
+        text, f"bad --speed {text!r}", limit=MAX_SPEEDS, unit=" (knots)", noun="speeds"
+    )
+
+
+# --------------------------------------------------------------------------- options
+def add_helicopter_argument(parser: argparse.ArgumentParser) -> None:
+    """The positional ``PRESET_OR_TOML``."""
+    parser.add_argument("helicopter", metavar="PRESET_OR_TOML", help="preset name or TOML file")
+
+
+def add_speed_option(parser: argparse.ArgumentParser, default: str, what: str = "") -> None:
+    """``--speed`` in knots."""
+    parser.add_argument(
+        "--speed",
+        default=default,
+        help=(what or "speeds in knots")
+        + ": START:STOP:STEP (STOP included when on the grid), a comma list 0,40,80 or one "
+        "number; write --speed=-20:0:10 for negative starts (default %(default)s)",
+    )
+
+
+def add_flight_options(parser: argparse.ArgumentParser) -> None:
+    """``--density`` (kg/m^3) and ``--climb-angle`` (deg)."""
+    parser.add_argument(
+        "--density",
+        type=lambda s: parse_number(s, "bad --density"),
+        default=1.225,
+        help="air density in kg/m^3 (default %(default)s)",
+    )
+    parser.add_argument(
+        "--climb-angle",
+        type=lambda s: parse_number(s, "bad --climb-angle"),
+        default=0.0,
+        help="flight-path angle in degrees, climb positive (default %(default)s)",
+    )
+
+
+#: What each linear model is, for ``--model``'s help.
+MODEL_HELP = {
+    "longitudinal": "longitudinal (u, w, q, theta; about the symmetric trim)",
+    "lateral": "lateral (v, p, r, phi[, psi]; about the full trim)",
+    "coupled": "coupled (8-state body axes; about the full trim)",
+}
+
+
+def add_model_option(
+    parser: argparse.ArgumentParser, choices: Sequence[str], default: str | None = "longitudinal"
+) -> None:
+    """``--model``: which linear model."""
+    described = ", ".join(MODEL_HELP.get(c, c) for c in choices)
+    parser.add_argument(
+        "--model",
+        choices=tuple(choices),
+        default=default,
+        help=f"which linear model: {described} (default {default})",
+    )
+
+
+# --------------------------------------------------------------------------- inputs
+def load_helicopter(spec: str):
+    """A preset by name, else a TOML file by path (:class:`InputError` on failure)."""
+    from jaxheli import Helicopter, presets
+
+    names = presets.names()
+    if spec in names:
+        try:
+            return presets.load(spec)
+        except (ValueError, TypeError) as exc:  # a broken preset file
+            raise InputError(f"preset {spec!r}: {one_line(exc)}") from None
+    path = Path(spec)
+    looks_like_path = path.suffix.lower() == ".toml" or os.sep in spec or "/" in spec
+    if not looks_like_path and not path.exists():
+        raise InputError(
+            f"unknown preset {spec!r}: available are {', '.join(names)} "
+            "(or give the path of a .toml file)"
+        )
+    try:
+        return Helicopter.from_toml(path)
+    except FileNotFoundError as exc:
+        raise InputError(one_line(exc)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read helicopter file {spec}: {exc.strerror or exc}") from None
+    except (ValueError, TypeError) as exc:
+        msg = one_line(exc)
+        if str(path) not in msg:
+            msg = f"{spec}: {msg}"
+        raise InputError(msg) from None
+
+
+def make_flights(speeds_kt, density: float, climb_deg: float) -> list:
+    """Validated :class:`jaxheli.Flight` objects, one per speed (knots)."""
+    from jaxheli import KNOT, Flight
+
+    try:
+        Flight(speed=0.0, density=density)
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"--density {density:g}: {one_line(exc)}") from None
+    climb = math.radians(climb_deg)
+    try:
+        Flight(speed=0.0, climb_angle=climb)
+    except (ValueError, TypeError) as exc:
+        raise InputError(
+            f"--climb-angle {climb_deg:g} deg: {one_line(exc)} "
+            f"(that is +/-{math.degrees(0.5):.1f} deg)"
+        ) from None
+    flights = []
+    for kt in speeds_kt:
+        try:
+            flights.append(Flight(speed=kt * KNOT, climb_angle=climb, density=density))
+        except (ValueError, TypeError) as exc:
+            lo, hi = -30.0 / KNOT, 150.0 / KNOT
+            raise InputError(
+                f"--speed {kt:g} kt: {one_line(exc)} (that is {lo:.1f} to {hi:.1f} kt)"
+            ) from None
+    return flights
+
+
+# --------------------------------------------------------------------------- outputs
+def _probe_directory(folder: Path, what: str) -> None:
+    """Raise :class:`InputError` unless a file can be created in ``folder`` (or, when it
+    does not exist yet, in its nearest existing parent, where it would be created)."""
+    probe = folder
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise InputError(f"{what}: {probe} is not a folder")
+    try:
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as exc:
+        raise InputError(f"{what}: cannot write in {probe}: {exc.strerror or exc}") from None
+
+
+def check_output_file(path: Path, option: str) -> None:
+    """Before any computation: ``path`` can be written (not a folder, its folder writable)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{option} {path}: is a folder, expected a file name")
+    if path.exists() and not path.is_file():
+        raise InputError(f"{option} {path}: exists and is not a regular file")
+    _probe_directory(path.parent, f"{option} {path}")
+
+
+def check_output_dir(path: Path, option: str) -> None:
+    """Before any computation: ``path`` is a folder (or can be made one) that can be written."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{option} {path}: exists and is not a folder")
+    _probe_directory(path, f"{option} {path}")
+
+
+# --------------------------------------------------------------------------- validity
+def invalid_points_message(codes: dict, what: str = "speed(s)", unit: str = " kt") -> str:
+    """One stderr line for the invalid points of a command: how many, and each reason with
+    where it occurs (``codes`` maps a point's label, e.g. its speed, to its reason code)."""
+    from jaxheli import validity
+
+    bad = {k: c for k, c in codes.items() if c}
+    reasons = []
+    for name, bit in validity.REASONS.items():
+        where = [k for k, c in bad.items() if c & bit]
+        if where:
+            at = ", ".join(f"{k:g}" for k in where)
+            label = "trim NOT CONVERGED" if name == "trim_failed" else name
+            reasons.append(f"{label} at {at}{unit} ({validity.REASON_TEXT[name]})")
+    return (
+        f"{PROG}: {len(bad)} of {len(codes)} {what} invalid, results there are not valid: "
+        + "; ".join(reasons)
+    )
+
+
+def enable_x64() -> None:
+    """The commands compute in float64."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+
+
+def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning (a plausibility warning on loading a helicopter, say) as one line on
+    stderr, not a source location."""
+    print(f"{PROG}: warning: {one_line(message)}", file=sys.stderr)
