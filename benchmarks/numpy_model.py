@@ -1,7 +1,7 @@
 """The force-and-moment model, trim and linearisation written again in plain NumPy (no JAX).
 
-This is the baseline a user would write without the library (issue 9): the same physics as
-:func:`jaxheli.forces.wind_loads` (MODEL.md 4-5: blade-element rotor with uniform momentum
+This is the baseline a user would write without the library: the same physics as
+:func:`jaxheli.model.wind_loads` (MODEL.md 4-5: blade-element rotor with uniform momentum
 inflow and quasi-static flapping, fuselage, tailplane, fin, tail rotor), a trim by Newton's
 method with a finite-difference Jacobian, stability derivatives by central finite differences
 and the state matrix of Bramwell (5.5)-(5.7). Nothing here imports JAX: the helicopter is read
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jaxheli import _rotor_closed_form as cf  # pure Python polynomials (no jax import)
+from jaxheli.model import _rotor_closed_form as cf
 
 #: Finite-difference steps: trim Jacobian (forward, rad), derivatives (central; m/s, rad/s, rad).
 TRIM_FD_STEP = 1e-7
@@ -105,7 +105,9 @@ class Params:
 
 def params(heli) -> Params:
     """Read a :class:`jaxheli.Helicopter` (scalar leaves) into plain floats, once."""
-    from jaxheli import airframe, helicopter, rotor
+    from jaxheli.model import _airframe as airframe
+    from jaxheli.model import _helicopter as helicopter
+    from jaxheli.model import _inflow as inflow
 
     f = float
     r, ms = heli.rotor, heli.mass
@@ -131,7 +133,7 @@ def params(heli) -> Params:
         tr_height=f(heli.tail_rotor.height), tr_cant=f(heli.tail_rotor.cant),
         tr_a=f(heli.tail_rotor.lift_slope),
         g=f(helicopter.G), v_eps=f(airframe.V_EPS),
-        inflow_iterations=int(rotor.INFLOW_ITERATIONS),
+        inflow_iterations=int(inflow.INFLOW_ITERATIONS),
     )  # fmt: skip
 
 
@@ -432,7 +434,7 @@ BODY_STEPS = (DERIV_STEP_VELOCITY,) * 3 + (DERIV_STEP_ANGLE,) * 7
 def coupled_A(P: Params, speed, x, rho=1.225, climb=0.0):
     """8-state body-axes ``A`` (..., 8, 8) of ``(u, w, q, theta, v, p, r, phi)`` about the full
     trim ``x = (theta0, B1, alpha, A1, theta_t, phi)`` (Padfield 4.41-4.45, as
-    :func:`jaxheli.statespace.coupled_matrices`); derivatives by central differences."""
+    :func:`jaxheli.linear.coupled_matrices`); derivatives by central differences."""
     theta0, B1, alpha, A1, tt, phi = x
     zero = 0.0 * alpha
     ca, sa = np.cos(alpha), np.sin(alpha)

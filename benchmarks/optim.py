@@ -1,11 +1,11 @@
-"""Benchmark of the root-placement optimiser (issue 5): time to convergence and step cost.
+"""Benchmark of the root-placement optimiser: time to convergence and step cost.
 
 Cases (float64, CPU by default):
 
 * ``lon``: ``generic_hingeless``, 2 helicopter parameters (hub stiffness, log scale; tailplane
   volume ratio) + 2 gains (``B1 = k_theta theta + k_q q``) over 8 speeds (0-140 kt),
   longitudinal model, region zeta >= 0.35, Re <= -0.05 1/s, 4 starts, Adam.
-  Target (issue 5): converged in under 30 s *including* compilation.
+  Target: converged in under 30 s *including* compilation.
 * ``lon-lbfgs``: the same with L-BFGS (``optax.lbfgs``, zoom line search): it converges (stops
   on ``ftol``) where Adam runs to its budget, but its step compiles the objective twice;
 * ``coupled``: 3 parameters (hub stiffness, tailplane volume ratio, fin area) + 5 gains
@@ -20,7 +20,7 @@ Measured per case:
   several; ``steps_per_s`` its inverse;
 * ``objective_s``: one forward-only objective evaluation of the same batch of designs
   (separately compiled, its compile time reported too);
-* ``grad_step_over_objective``: their ratio (issue 5 target: at most 4).
+* ``grad_step_over_objective``: their ratio (target: at most 4).
 
 Run ``python -m benchmarks.optim`` (``--quick`` for the lon case with a short budget,
 ``--out PATH``; default ``benchmarks/results/optim.json``).

@@ -31,7 +31,8 @@ QUICK_BATCH_SIZES = (256,)
 #: Speeds of the batch (m/s): rearward flight to fast cruise, where the presets trim.
 SPEED_RANGE = (-10.0, 80.0)
 #: Eigenvalue backend of the 4x4 pipeline in every benchmark, as the sweeps' ready-made
-#: functions (``jaxheli.sweep.READY_MADE_ROOTS_METHOD``); benchmarks.baselines also times LAPACK.
+#: functions (``jaxheli.pipelines.READY_MADE_ROOTS_METHOD``); benchmarks.baselines also times
+#: LAPACK.
 ROOTS_METHOD = "closed"
 
 
@@ -142,7 +143,7 @@ def run(batch_sizes=BATCH_SIZES, breakdown_batch=10_000, repeats=3, preset="bo10
     import numpy as np
 
     import jaxheli
-    from jaxheli.statespace import longitudinal_matrices
+    from jaxheli.linear import longitudinal_matrices
 
     heli = jaxheli.presets.load(preset)
     in_axes = (None, 0)

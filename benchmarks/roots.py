@@ -109,10 +109,10 @@ def run(sizes=SIZES, batches=BATCHES, repeats: int = 3, seed: int = 0) -> dict:
     jax.config.update("jax_enable_x64", True)
     import jax.numpy as jnp
     import numpy as np
+    from jaxheli.roots import METHODS
 
     import jaxheli
     from jaxheli.objectives import smooth_spectral_abscissa
-    from jaxheli.roots import METHODS
 
     rng = np.random.default_rng(seed)
     rows: list[dict] = []

@@ -92,7 +92,7 @@ def worker(n: int, sample_path: str | None, budget: int | None, precision: str =
 
     jax.config.update("jax_enable_x64", precision == "float64")
     import jaxheli
-    from jaxheli.sweep import DEFAULT_MEMORY_BUDGET, sweep
+    from jaxheli.sweeps import DEFAULT_MEMORY_BUDGET, sweep
 
     rss0 = peak_rss_bytes()
     heli = jaxheli.presets.load(PRESET)

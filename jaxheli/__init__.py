@@ -6,126 +6,153 @@ From a helicopter's description to its stability roots in ``jax.numpy``::
     heli = jaxheli.presets.load("generic_hingeless")
     model = jaxheli.longitudinal(heli, jaxheli.Flight(speed=40.0))
     jaxheli.roots(model.A)
+
+The packages follow Bramwell's order: :mod:`jaxheli.model` (the helicopter and its physics),
+:mod:`jaxheli.linear` (trim, derivatives, state-space models), :mod:`jaxheli.eig` (roots and
+what designers read from them), :mod:`jaxheli.sweeps`; beside them :mod:`jaxheli.modes`,
+:mod:`jaxheli.objectives`, :mod:`jaxheli.validity`, :mod:`jaxheli.pipelines`,
+:mod:`jaxheli.plot` (matplotlib), :mod:`jaxheli.cli`. The names below are the ones most work
+needs; each package lists the rest.
 """
 
-from jaxheli import modes, objectives, presets, validity
-from jaxheli.derivatives import (
-    BodyDerivatives,
-    LateralDerivatives,
-    LateralNondimensional,
-    LongitudinalDerivatives,
-    NondimensionalDerivatives,
-    body_derivatives,
-    derivatives,
-    lateral_derivatives,
-    lateral_nondimensional,
-    nondimensional,
-    rotate_derivatives,
-    wind_axes_inertia,
-)
-from jaxheli.flap_dynamics import FlappingModel, coupled_with_flapping, hover_flap_modes
-from jaxheli.flight import KNOT, Flight
-from jaxheli.forces import body_loads, wind_loads
-from jaxheli.helicopter import (
-    Fin,
-    Fuselage,
-    G,
-    Helicopter,
-    Mass,
-    Rotor,
-    Tailplane,
-    TailRotor,
-    get_param,
-    with_params,
-)
-from jaxheli.roots import (
-    characteristic_polynomial,
-    damp,
-    damp_table,
-    damping_ratio,
-    natural_frequency,
-    period,
-    polynomial_roots,
-    roots,
-    spectral_abscissa,
-    time_to_double,
-    time_to_half,
-)
-from jaxheli.rotor import RotorLoads, rotor_loads
-from jaxheli.statespace import (
-    CoupledModel,
-    LateralModel,
-    LinearModel,
-    coupled,
-    hover_cubic,
-    lateral,
-    longitudinal,
-)
-from jaxheli.sweep import SweepResult, sweep
-from jaxheli.trim import Trim, trim
-from jaxheli.validity import InvalidPointError
+from jaxheli import eig as eig
+from jaxheli import io as io
+from jaxheli import linear as linear
+from jaxheli import model as model
+from jaxheli import modes as modes
+from jaxheli import objectives as objectives
+from jaxheli import pipelines as pipelines
+from jaxheli import presets as presets
+from jaxheli import pytree as pytree
+from jaxheli import sweeps as sweeps
+from jaxheli import validity as validity
+from jaxheli.eig import characteristic_polynomial as characteristic_polynomial
+from jaxheli.eig import damp as damp
+from jaxheli.eig import damp_table as damp_table
+from jaxheli.eig import damping_ratio as damping_ratio
+from jaxheli.eig import natural_frequency as natural_frequency
+from jaxheli.eig import period as period
+from jaxheli.eig import polynomial_roots as polynomial_roots
+from jaxheli.eig import roots as roots
+from jaxheli.eig import spectral_abscissa as spectral_abscissa
+from jaxheli.eig import time_to_double as time_to_double
+from jaxheli.eig import time_to_half as time_to_half
+from jaxheli.linear import BodyDerivatives as BodyDerivatives
+from jaxheli.linear import CoupledModel as CoupledModel
+from jaxheli.linear import FlappingModel as FlappingModel
+from jaxheli.linear import LateralDerivatives as LateralDerivatives
+from jaxheli.linear import LateralModel as LateralModel
+from jaxheli.linear import LateralNondimensional as LateralNondimensional
+from jaxheli.linear import LinearModel as LinearModel
+from jaxheli.linear import LongitudinalDerivatives as LongitudinalDerivatives
+from jaxheli.linear import NondimensionalDerivatives as NondimensionalDerivatives
+from jaxheli.linear import Trim as Trim
+from jaxheli.linear import body_derivatives as body_derivatives
+from jaxheli.linear import coupled as coupled
+from jaxheli.linear import coupled_with_flapping as coupled_with_flapping
+from jaxheli.linear import derivatives as derivatives
+from jaxheli.linear import hover_cubic as hover_cubic
+from jaxheli.linear import lateral as lateral
+from jaxheli.linear import lateral_derivatives as lateral_derivatives
+from jaxheli.linear import lateral_nondimensional as lateral_nondimensional
+from jaxheli.linear import longitudinal as longitudinal
+from jaxheli.linear import nondimensional as nondimensional
+from jaxheli.linear import trim as trim
+from jaxheli.linear import trim_tolerance as trim_tolerance
+from jaxheli.model import KNOT as KNOT
+from jaxheli.model import Fin as Fin
+from jaxheli.model import Flight as Flight
+from jaxheli.model import Fuselage as Fuselage
+from jaxheli.model import G as G
+from jaxheli.model import Helicopter as Helicopter
+from jaxheli.model import Mass as Mass
+from jaxheli.model import PlausibilityWarning as PlausibilityWarning
+from jaxheli.model import Rotor as Rotor
+from jaxheli.model import RotorLoads as RotorLoads
+from jaxheli.model import Tailplane as Tailplane
+from jaxheli.model import TailRotor as TailRotor
+from jaxheli.model import body_loads as body_loads
+from jaxheli.model import get_param as get_param
+from jaxheli.model import hover_flap_modes as hover_flap_modes
+from jaxheli.model import rotate_derivatives as rotate_derivatives
+from jaxheli.model import rotor_loads as rotor_loads
+from jaxheli.model import wind_axes_inertia as wind_axes_inertia
+from jaxheli.model import wind_loads as wind_loads
+from jaxheli.model import with_params as with_params
+from jaxheli.sweeps import SweepResult as SweepResult
+from jaxheli.sweeps import sweep as sweep
+from jaxheli.validity import InvalidPointError as InvalidPointError
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "SweepResult",
-    "sweep",
-    "FlappingModel",
-    "coupled_with_flapping",
-    "hover_flap_modes",
-    "BodyDerivatives",
-    "CoupledModel",
-    "LateralDerivatives",
-    "LateralModel",
-    "LateralNondimensional",
-    "body_derivatives",
-    "coupled",
-    "lateral",
-    "lateral_derivatives",
-    "lateral_nondimensional",
-    "rotate_derivatives",
-    "wind_axes_inertia",
     "G",
     "KNOT",
+    "BodyDerivatives",
+    "CoupledModel",
     "Fin",
+    "FlappingModel",
     "Flight",
     "Fuselage",
     "Helicopter",
+    "InvalidPointError",
+    "LateralDerivatives",
+    "LateralModel",
+    "LateralNondimensional",
     "LinearModel",
     "LongitudinalDerivatives",
     "Mass",
     "NondimensionalDerivatives",
+    "PlausibilityWarning",
     "Rotor",
     "RotorLoads",
+    "SweepResult",
     "TailRotor",
     "Tailplane",
     "Trim",
+    "body_derivatives",
     "body_loads",
     "characteristic_polynomial",
+    "coupled",
+    "coupled_with_flapping",
     "damp",
     "damp_table",
     "damping_ratio",
     "derivatives",
+    "eig",
     "get_param",
     "hover_cubic",
+    "hover_flap_modes",
+    "io",
+    "lateral",
+    "lateral_derivatives",
+    "lateral_nondimensional",
+    "linear",
     "longitudinal",
+    "model",
+    "modes",
     "natural_frequency",
     "nondimensional",
+    "objectives",
     "period",
+    "pipelines",
     "polynomial_roots",
     "presets",
-    "modes",
-    "objectives",
-    "validity",
-    "InvalidPointError",
-    "spectral_abscissa",
+    "pytree",
+    "rotate_derivatives",
     "roots",
     "rotor_loads",
+    "spectral_abscissa",
+    "sweep",
+    "sweeps",
     "time_to_double",
     "time_to_half",
     "trim",
-    "with_params",
+    "trim_tolerance",
+    "validity",
+    "wind_axes_inertia",
     "wind_loads",
+    "with_params",
 ]
 
 

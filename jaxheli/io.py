@@ -1,4 +1,5 @@
-"""Atomic file writing: a reader sees the old complete file or the new one, never a torn one.
+"""Files: atomic writing (a reader sees the old complete file or the new one, never a torn
+one) and plain JSON values.
 
 Every file the project writes goes through :func:`atomic_write_bytes` (results ``.json``,
 ``.npz`` and ``.csv``, optimiser checkpoints, TOML, figures): the data goes to a temporary file
@@ -10,9 +11,20 @@ stray ``.NAME.*.tmp``, removed when the writing process can still clean up) or t
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "to_jsonable",
+]
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
@@ -46,3 +58,24 @@ def _write_all(fh, data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Text version of :func:`atomic_write_bytes` (UTF-8)."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def to_jsonable(obj: Any) -> Any:
+    """``obj`` as plain JSON values: mappings (keys as strings), sequences and NumPy arrays as
+    lists, NumPy scalars as Python numbers, non-finite floats as ``None`` (JSON has no NaN or
+    infinity), anything else as its ``str``."""
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, str) or obj is None:
+        return obj
+    return str(obj)

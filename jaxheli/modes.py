@@ -30,6 +30,18 @@ from collections.abc import Sequence
 
 import numpy as np
 
+__all__ = [
+    "HOVER_SPEED",
+    "LATERAL",
+    "LONGITUDINAL",
+    "MIN_REFERENCE_SPEED",
+    "assignment",
+    "mode_names",
+    "state_content",
+    "track_modes",
+]
+
+
 LONGITUDINAL = ("u", "w", "q", "theta")
 LATERAL = ("v", "p", "r", "phi", "psi")
 #: Flight speed (m/s) below which the hover names apply.

@@ -29,7 +29,31 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from jaxheli.roots import characteristic_polynomial, damping_ratio, natural_frequency
+from jaxheli._numerics import smooth_abs
+from jaxheli.eig import characteristic_polynomial, damping_ratio, natural_frequency
+
+__all__ = [
+    "coefficient_distance",
+    "damping_margin",
+    "damping_penalty",
+    "frequency_margins",
+    "frequency_penalty",
+    "hurwitz_determinants",
+    "hurwitz_penalty",
+    "poly_from_roots",
+    "real_part_margin",
+    "real_part_penalty",
+    "region_penalty",
+    "root_set_distance",
+    "routh_hurwitz_margins",
+    "sector_margin",
+    "sector_penalty",
+    "shift_polynomial",
+    "smooth_abs",
+    "smooth_max",
+    "smooth_spectral_abscissa",
+    "soft_hinge",
+]
 
 
 def soft_hinge(x: jax.Array, temperature: float) -> jax.Array:

@@ -152,8 +152,8 @@ def stability_metric(lam, metric: str = "abscissa") -> np.ndarray:
 
 def param_label(path: str) -> str:
     """``"rotor.hub_stiffness (N m/rad)"`` from the parameter's metadata."""
-    from jaxheli.flight import Flight
-    from jaxheli.helicopter import PART_TYPES
+    from jaxheli.model._flight import Flight
+    from jaxheli.model._helicopter import PART_TYPES
 
     units = {"speed": "m/s", "tailplane.volume_ratio": "-", "rotor.lambda_beta": "-", "mu": "-"}
     sec, _, key = path.partition(".")
@@ -397,7 +397,8 @@ def fig5_12(path=None, *, preset: str = "generic_hingeless", mus=None, sweep_kw=
     ``figure``.
     """
     import jaxheli
-    from jaxheli.sweep import longitudinal_roots, sweep
+    from jaxheli.pipelines import longitudinal_roots
+    from jaxheli.sweeps._sweep import sweep
 
     heli = jaxheli.presets.load(preset)
     mus = np.round(np.linspace(0.1, 0.35, 51), 12) if mus is None else np.asarray(mus, float)

@@ -43,8 +43,33 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxheli._pytree import leaf_fields, range_text
-from jaxheli.trim import trim_tolerance
+from jaxheli.linear._trim import trim_tolerance
+from jaxheli.pytree import key_name, leaf_fields, range_text
+
+__all__ = [
+    "BANDWIDTH_FRACTION",
+    "BLADE_STALL",
+    "CT_SOLIDITY_MAX",
+    "FLAP_BANDWIDTH",
+    "HIGH_ADVANCE_RATIO",
+    "InvalidPointError",
+    "MU_MAX",
+    "MU_REVERSED",
+    "NONFINITE",
+    "PARAMETER_OUT_OF_RANGE",
+    "REVERSED_FLOW",
+    "TRIM_FAILED",
+    "checked",
+    "count_reasons",
+    "describe",
+    "out_of_range",
+    "parameters_in_range",
+    "point_code",
+    "reason_names",
+    "summary",
+    "trim_converged",
+]
+
 
 #: Reason bits, in the order they are reported.
 TRIM_FAILED = 1
@@ -96,13 +121,6 @@ def trim_converged(t) -> jax.Array:
 
 class InvalidPointError(ValueError):
     """Raised by checked mode (:func:`checked`, ``sweep(checked=True)``) on an invalid point."""
-
-
-def _key_name(k) -> str:
-    for attr in ("name", "key", "idx"):
-        if hasattr(k, attr):
-            return str(getattr(k, attr))
-    return str(k)
 
 
 def _range_checks(heli, flight) -> list[tuple[str, str, Any]]:
@@ -183,7 +201,7 @@ def point_code(heli, flight, out: Any = None) -> jax.Array:
     flat, _ = jax.tree_util.tree_flatten_with_path(out)
     for path, leaf in flat:
         leaf = jnp.asarray(leaf)
-        name = _key_name(path[-1]) if path else ""
+        name = key_name(path[-1]) if path else ""
         if name == "converged":
             code = code | jnp.where(jnp.all(leaf), 0, TRIM_FAILED)
             continue

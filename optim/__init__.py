@@ -1,4 +1,4 @@
-"""optim: place a helicopter's stability roots with optax (issue 5, MODEL.md 8).
+"""optim: place a helicopter's stability roots with optax (MODEL.md 8).
 
 A designer states where the roots must be across a range of speeds (:class:`Goal`), names what
 may change (:class:`DesignSpace`: helicopter parameters by dotted path with bounds, and feedback

@@ -37,7 +37,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxheli.helicopter import Helicopter, get_param, with_params
+from jaxheli.model import Helicopter, get_param, with_params
 from optim.models import get_model
 
 #: Fraction of a bounded interval kept clear at each end when a start is mapped to raw space.
@@ -141,8 +141,8 @@ def check_param_bounds(p: Param) -> None:
     A bound may equal an open limit (``rotor.hinge_offset`` up to 0.3): the sigmoid
     reparametrisation never reaches it.
     """
-    from jaxheli._pytree import range_text
-    from jaxheli.helicopter import PART_TYPES
+    from jaxheli.model import PART_TYPES
+    from jaxheli.pytree import range_text
 
     sec, _, key = p.path.partition(".")
     if p.path in _DERIVED_RANGES:

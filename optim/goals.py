@@ -50,15 +50,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxheli.flight import KNOT, Flight
+from jaxheli.eig import characteristic_polynomial, damping_ratio, natural_frequency, roots
+from jaxheli.model import KNOT, Flight
 from jaxheli.objectives import (
     coefficient_distance,
     damping_penalty,
     frequency_penalty,
     real_part_penalty,
+    smooth_abs,
     soft_hinge,
 )
-from jaxheli.roots import characteristic_polynomial, damping_ratio, natural_frequency, roots
 from optim.models import ModelPoint, get_model
 
 #: Default control limits, max |trimmed value| in rad (typical full authority ranges of a
@@ -78,17 +79,14 @@ TRIM_FAILURE_COST = 100.0
 #: A root counts as oscillatory (for the frequency band) when |Im| exceeds this (rad/s).
 OSCILLATORY_IMAG = 1e-6
 
+#: Smoothing of ``|control|`` in the control margins (rad): a finite gradient at zero.
+CONTROL_EPS = 1e-8
 #: Tolerance of the hard feasibility checks on the margins (same units as each margin).
 FEASIBILITY_TOL = 1e-9
 
 
 # --------------------------------------------------------------------------- penalties
 # The penalties themselves are the library's (jaxheli.objectives): one definition each.
-def smooth_abs(x, eps=1e-8):
-    """``sqrt(x^2 + eps^2)``: |x| with a finite gradient at 0."""
-    return jnp.sqrt(x * x + eps * eps)
-
-
 def oscillatory_weight(lam):
     """``Im^2 / (Im^2 + 1e-4)``: about 1 for oscillatory roots, 0 for real ones (the
     frequency band applies to oscillatory roots only)."""
@@ -418,7 +416,7 @@ def point_ok(point: ModelPoint) -> jax.Array:
     """Whether the objective uses a speed's model (bool, per speed under ``vmap``): its trim
     converged and its matrices are finite. Elsewhere the speed is charged
     :data:`TRIM_FAILURE_COST` with zero gradient: its matrices are replaced before use, and
-    the derivatives through the failed trim (NaN, :mod:`jaxheli.trim`) are dropped by the
+    the derivatives through the failed trim (NaN, :mod:`jaxheli.linear`) are dropped by the
     solver's model function (:func:`optim.solver.model_points`)."""
     finite = jnp.all(jnp.isfinite(point.A), axis=(-2, -1)) & jnp.all(
         jnp.isfinite(point.B), axis=(-2, -1)
@@ -448,7 +446,7 @@ def point_report(point: ModelPoint, K, structure: GoalStructure, data, target_ro
     penalty = data["region_weight"] * region_penalty(lam, structure, data)
     # control margins: fraction of authority left beyond the required margin
     controls = jnp.where(ok, point.controls, 0.0)
-    cm = 1.0 - smooth_abs(controls) / data["control_limits"] - data["control_margin"]
+    cm = 1.0 - smooth_abs(controls, CONTROL_EPS) / data["control_limits"] - data["control_margin"]
     penalty = penalty + data["control_weight"] * jnp.sum(soft_hinge(-cm, 0.1 * w)) / 0.1
     # quasi-static flapping: |lambda| <= fraction * gamma Omega / 16
     bw = data["bandwidth_fraction"] * point.flap_bandwidth

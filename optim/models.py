@@ -23,9 +23,8 @@ import jax
 import jax.numpy as jnp
 
 import jaxheli
-from jaxheli.flight import Flight
-from jaxheli.helicopter import Helicopter
-from jaxheli.statespace import COUPLED_INPUTS, COUPLED_STATES, LATERAL_INPUTS, LATERAL_STATES
+from jaxheli.linear import COUPLED_INPUTS, COUPLED_STATES, LATERAL_INPUTS, LATERAL_STATES
+from jaxheli.model import Flight, Helicopter
 
 
 class ModelPoint(NamedTuple):

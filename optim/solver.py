@@ -24,7 +24,7 @@ How it runs
   model (``jacobian="forward"``: one ``jvp`` per parameter, then a ``custom_vjp``), since the
   parameters are few; ``"reverse"`` differentiates the model in reverse mode instead. A design
   with no helicopter parameter never re-trims: the model is computed once per speed.
-* A speed whose trim fails has NaN derivatives (:mod:`jaxheli.trim`) and is charged a fixed
+* A speed whose trim fails has NaN derivatives (:mod:`jaxheli.linear`) and is charged a fixed
   cost with zero gradient (:mod:`optim.goals`): in either mode its contribution to the
   gradient is dropped before the sum over speeds, so the other speeds keep their gradient.
 * Deterministic for a given seed: random starts come from ``jax.random.key(seed)``, and the run
@@ -51,9 +51,8 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from jaxheli.flight import KNOT
-from jaxheli.helicopter import Helicopter, with_params
 from jaxheli.io import atomic_write_bytes, atomic_write_text
+from jaxheli.model import KNOT, Helicopter, with_params
 from optim.design import Design, DesignSpace
 from optim.goals import (
     Goal,
@@ -145,7 +144,7 @@ def _points_fn(kind_name: str, paths: tuple[str, ...], jacobian: str) -> Callabl
     Differentiable in ``values`` only. A speed the objective cannot use (its trim failed or its
     matrices are not finite, :func:`optim.goals.point_ok`) contributes exactly zero to the
     gradient, the others their own: the derivatives through a failed trim are NaN
-    (:mod:`jaxheli.trim`) and the objective's cotangent there is zero, so their product is
+    (:mod:`jaxheli.linear`) and the objective's cotangent there is zero, so their product is
     dropped per speed rather than summed (0 * NaN would make the whole gradient NaN).
     ``jacobian="forward"``: one ``jvp`` per parameter, a speed's tangents replaced by zeros
     where it is not usable; ``"reverse"``: one pullback per speed, its parameter gradient

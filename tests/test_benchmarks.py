@@ -1,4 +1,4 @@
-"""The benchmarks' NumPy baseline computes what the library computes (issue 9).
+"""The benchmarks' NumPy baseline computes what the library computes.
 
 The per-point and vectorised NumPy ports (:mod:`benchmarks.numpy_model`: force model, FD trim,
 FD derivatives) must reproduce the library's trim and state matrix, otherwise the speed-ups

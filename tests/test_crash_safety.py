@@ -1,4 +1,4 @@
-"""Files survive crashes (issue 8): a writer killed mid-write (SIGKILL) or failing midway leaves
+"""Files survive crashes: a writer killed mid-write (SIGKILL) or failing midway leaves
 the old complete file or the new one, never a torn one; an optimiser run that dies while
 writing its checkpoint resumes from the last complete checkpoint and ends as an uninterrupted
 run does.

@@ -1,8 +1,8 @@
-"""Flap (tip-path-plane) dynamics as states of the coupled model (issue 4, item 6).
+"""Flap (tip-path-plane) dynamics as states of the coupled model.
 
 Closed forms against an exact quadrature of the time-varying blade-element integrals, the
-quasi-static limit against :func:`jaxheli.rotor.flapping` and :func:`jaxheli.rotor.rotor_loads`,
-the 14-state model against :func:`jaxheli.statespace.coupled` (residualisation, fast-flapping
+quasi-static limit against :func:`jaxheli.model.flapping` and :func:`jaxheli.model.rotor_loads`,
+the 14-state model against :func:`jaxheli.linear.coupled` (residualisation, fast-flapping
 limit), the flap modes against the textbook isolated-rotor roots, and root gradients with
 respect to the hub stiffness against central differences. Float64.
 """
@@ -15,20 +15,18 @@ import numpy as np
 import pytest
 
 import jaxheli
-from jaxheli import _flap_dynamics_closed_form as fcf
-from jaxheli._pytree import replace
-from jaxheli.flap_dynamics import (
+from jaxheli.linear import coupled, coupled_with_flapping, flapping_matrices, residualise
+from jaxheli.model import _flap_dynamics_closed_form as fcf
+from jaxheli.model import (
+    body_loads,
     body_loads_with_flapping,
-    coupled_with_flapping,
     flap_ode,
-    flapping_matrices,
+    flapping,
     hover_flap_modes,
-    residualise,
+    rotor_loads,
     rotor_loads_with_flapping,
 )
-from jaxheli.forces import body_loads
-from jaxheli.rotor import flapping, rotor_loads
-from jaxheli.statespace import coupled
+from jaxheli.pytree import replace
 
 jax.config.update("jax_enable_x64", True)
 
@@ -168,7 +166,7 @@ def test_clockwise_rotor_is_the_mirror_image(seed):
 def test_body_loads_at_the_trim_are_the_quasi_static_body_loads():
     flight = jaxheli.Flight(speed=40.0)
     t = _case(40.0)[0].trim
-    vel = jaxheli.forces.pitch_rotation(t.alpha) @ jnp.asarray([40.0, 0.0, 0.0])
+    vel = jaxheli.model.pitch_rotation(t.alpha) @ jnp.asarray([40.0, 0.0, 0.0])
     omega = jnp.asarray([0.02, -0.03, 0.01])
     ref = jax.jit(body_loads)(BASE, flight.density, vel, omega, t.controls)
     x = jnp.stack([ref.rotor.a0, ref.rotor.a1, ref.rotor.b1])

@@ -1,4 +1,4 @@
-"""Fuzzing the helicopter loader (issue 8): malformed TOML files and tables always give a clean
+"""Fuzzing the helicopter loader: malformed TOML files and tables always give a clean
 ``ValueError``/``TypeError`` naming what is wrong, raised by the loader's own checks (never a
 traceback from deep inside), or load a helicopter that passes validation. No JAX compilation.
 """
@@ -17,14 +17,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import jaxheli
-from jaxheli.helicopter import PART_TYPES, Helicopter, _toml_string
+from jaxheli.model._helicopter import PART_TYPES, Helicopter, _toml_string
 
 BASE = jaxheli.presets.load("generic_hingeless").to_dict()
 BASE.pop("name")
 SECTIONS = sorted(BASE)
 KEYS = [(sec, key) for sec in SECTIONS for key in BASE[sec]]
 #: Files of the package whose frames may raise a loader error (the checks themselves).
-OWN_FILES = ("helicopter.py", "_pytree.py")
+OWN_FILES = ("_helicopter.py", "pytree.py")
 STATS = {"inputs": 0, "loaded": 0, "errors": 0}
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import jaxheli
-from jaxheli.derivatives import LONGITUDINAL_NAMES
+from jaxheli.linear import LONGITUDINAL_NAMES
 
 jax.config.update("jax_enable_x64", True)
 

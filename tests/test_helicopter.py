@@ -20,7 +20,7 @@ import pytest  # noqa: E402
 
 import jaxheli  # noqa: E402
 from jaxheli import Flight, Helicopter, get_param, presets, with_params  # noqa: E402
-from jaxheli.helicopter import PART_TYPES, SEA_LEVEL_DENSITY  # noqa: E402
+from jaxheli.model import PART_TYPES, SEA_LEVEL_DENSITY  # noqa: E402
 
 PRESETS = ("bo105", "generic_articulated", "generic_hingeless", "uh60a")
 
@@ -368,15 +368,18 @@ def test_absent_part_declared_in_so_many_words(sec, tmp_path):
     controls = jnp.array([0.15, 0.01, -0.02, 0.1])
     got = jaxheli.body_loads(h, 1.225, vel, omega, controls)
     parts = {
-        "fuselage": lambda: jaxheli.airframe.fuselage_loads(full, 1.225, vel, omega),
-        "tailplane": lambda: jaxheli.airframe.tailplane_loads(
-            full, 1.225, vel, omega, jaxheli.body_loads(full, 1.225, vel, omega, controls)
-            .rotor.lambda_i * full.rotor.omega * full.rotor.radius
+        "fuselage": lambda: jaxheli.model.fuselage_loads(full, 1.225, vel, omega),
+        "tailplane": lambda: jaxheli.model.tailplane_loads(
+            full,
+            1.225,
+            vel,
+            omega,
+            jaxheli.body_loads(full, 1.225, vel, omega, controls).rotor.lambda_i
+            * full.rotor.omega
+            * full.rotor.radius,
         ),
-        "fin": lambda: jaxheli.airframe.fin_loads(full, 1.225, vel, omega),
-        "tail_rotor": lambda: jaxheli.airframe.tail_rotor_loads(
-            full, 1.225, vel, omega, controls[3]
-        ),
+        "fin": lambda: jaxheli.model.fin_loads(full, 1.225, vel, omega),
+        "tail_rotor": lambda: jaxheli.model.tail_rotor_loads(full, 1.225, vel, omega, controls[3]),
     }
     f_part, m_part = parts[sec]()
     ref = jaxheli.body_loads(full, 1.225, vel, omega, controls)

@@ -156,7 +156,7 @@ def test_hover_disc_tilt_with_offset_cg(preset, x_cg, spring):
 def test_unloaded_rotor_in_hover_has_finite_batched_derivatives():
     """Zero collective at exact hover: lambda = mu = 0, where sqrt(mu^2 + lambda^2) has no
     derivative; batched (vmap) evaluation used to return NaN there."""
-    from jaxheli.rotor import actuator_disc_thrust
+    from jaxheli.model import actuator_disc_thrust
 
     def thrust(theta, v_axial):
         return actuator_disc_thrust(1.1, 0.2, 193.0, 6.0, 1.225, v_axial, 0.0, theta)

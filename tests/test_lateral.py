@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import jaxheli
-from jaxheli._pytree import replace
-from jaxheli.derivatives import body_derivatives, rotate_derivatives
-from jaxheli.statespace import coupled, coupled_matrices, lateral
+from jaxheli.linear import body_derivatives, coupled, coupled_matrices, lateral
+from jaxheli.model import rotate_derivatives
+from jaxheli.pytree import replace
 
 jax.config.update("jax_enable_x64", True)
 

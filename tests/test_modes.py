@@ -3,17 +3,14 @@ names from the physics (presets, a constructed lateral model, a coupled model)."
 
 from __future__ import annotations
 
-import importlib
-
 import jax
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 from test_roots_robust import PRESETS, SWEEP, preset_sweep
 
+from jaxheli import eig as R
 from jaxheli import modes
-
-R = importlib.import_module("jaxheli.roots")
 
 jax.config.update("jax_enable_x64", True)
 

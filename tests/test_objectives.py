@@ -4,7 +4,6 @@ descent at repeated and defective roots, and the root-free Routh-Hurwitz conditi
 from __future__ import annotations
 
 import functools
-import importlib
 
 import jax
 import jax.numpy as jnp
@@ -13,9 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from jaxheli import eig as R
 from jaxheli import objectives as O
-
-R = importlib.import_module("jaxheli.roots")
 
 jax.config.update("jax_enable_x64", True)
 

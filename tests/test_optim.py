@@ -1,4 +1,4 @@
-"""Tests of ``optim`` (issue 5): design space, goals, solver, checkpoints, CLI.
+"""Tests of ``optim``: design space, goals, solver, checkpoints, CLI.
 
 The expensive part is compiling the solver's step (trim + derivatives + roots with their
 gradients). The tests share a few problems so that each step compiles once per session:

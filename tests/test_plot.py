@@ -17,7 +17,7 @@ pytest.importorskip("matplotlib")
 import matplotlib.image  # noqa: E402
 
 from jaxheli import cli, plot  # noqa: E402
-from jaxheli.sweep import SweepResult  # noqa: E402
+from jaxheli.sweeps import SweepResult
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG = b"\x89PNG\r\n\x1a\n"

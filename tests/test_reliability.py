@@ -1,4 +1,4 @@
-"""Reliability (issue 8): validation at the boundary, reason codes inside jit, checked mode,
+"""Reliability: validation at the boundary, reason codes inside jit, checked mode,
 the optimiser's record of invalid points, float32 against float64, property-based tests.
 
 Compile cost: the real model is compiled once per precision, as one ``jit(vmap)`` over a
@@ -8,7 +8,6 @@ hypothesis tests (each example is a whole batch of random helicopters and flight
 
 from __future__ import annotations
 
-import importlib
 import warnings
 
 import jax
@@ -21,10 +20,10 @@ from hypothesis import strategies as st
 import jaxheli
 import optim
 from jaxheli import validity as V
-from jaxheli._pytree import replace
-from jaxheli.helicopter import PlausibilityWarning, plausibility_warnings
+from jaxheli.model import PlausibilityWarning, plausibility_warnings
+from jaxheli.pytree import replace
 
-S = importlib.import_module("jaxheli.sweep")
+S = jaxheli.sweeps
 jax.config.update("jax_enable_x64", True)
 
 HELI = jaxheli.presets.load("generic_hingeless")
@@ -288,9 +287,9 @@ def test_float32_agrees_with_float64_on_the_presets():
     ROOT_RTOL32, float32 trim residuals below the float32 tolerance."""
     for name, h in PRESETS.items():
         speeds = np.array([0.0, 0.1, 0.2, 0.35]) * float(h.rotor.tip_speed)
-        r64 = S.sweep(S.longitudinal_roots, _as_base(h), speeds=speeds)
+        r64 = S.sweep(jaxheli.pipelines.longitudinal_roots, _as_base(h), speeds=speeds)
         with jax.enable_x64(False):
-            r32 = S.sweep(S.longitudinal_roots, _as_base(h), speeds=speeds)
+            r32 = S.sweep(jaxheli.pipelines.longitudinal_roots, _as_base(h), speeds=speeds)
         assert r32["roots"].dtype == np.complex64 and r64["roots"].dtype == np.complex128
         assert r64.n_invalid == 0 and r32.n_invalid == 0, (name, r32.reason_counts())
         err = _match(r64["roots"], r32["roots"])
@@ -334,7 +333,9 @@ _PROPERTY_STATS = {"points": 0, "flagged": 0}
 @given(random_points())
 def test_random_valid_points_are_finite_or_flagged(case):
     base, flight, params = case
-    res = S.sweep(S.longitudinal_roots, _as_base(base), params, mode="points", flight=flight)
+    res = S.sweep(
+        jaxheli.pipelines.longitudinal_roots, _as_base(base), params, mode="points", flight=flight
+    )
     assert res.shape == (BATCH,)
     assert res["A"].shape == (BATCH, 4, 4) and res["B"].shape == (BATCH, 4, 2)
     assert res["roots"].shape == (BATCH, 4)

@@ -5,7 +5,6 @@ finite values and gradients at repeated, defective and splitting roots."""
 from __future__ import annotations
 
 import functools
-import importlib
 
 import control
 import jax
@@ -17,10 +16,14 @@ from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
 import jaxheli
-from jaxheli import objectives
 
 # The module, not the function of the same name that ``jaxheli`` exports.
-R = importlib.import_module("jaxheli.roots")
+from jaxheli import eig as R
+from jaxheli import objectives
+from jaxheli.eig import _complex as eig_complex
+from jaxheli.eig import _hessenberg as eig_hessenberg
+from jaxheli.eig import _jvp as eig_jvp
+from jaxheli.eig import _polynomial as eig_polynomial
 
 jax.config.update("jax_enable_x64", True)
 
@@ -482,7 +485,7 @@ def test_polynomial_roots(method):
 
 @functools.cache
 def _minors_jit():
-    return jax.jit(jax.vmap(lambda A: jnp.stack(R._charpoly_minors(A))))
+    return jax.jit(jax.vmap(lambda A: jnp.stack(eig_polynomial._charpoly_minors(A))))
 
 
 def _minor_cases(rng):
@@ -515,7 +518,7 @@ def test_principal_minor_polynomial_against_numpy_and_invariant_under_balancing(
 
 @functools.cache
 def _parts_jit():
-    return jax.jit(R._closed_derivative_parts)
+    return jax.jit(eig_jvp._closed_derivative_parts)
 
 
 def test_closed_derivative_parts_match_the_eigenvectors():
@@ -528,15 +531,15 @@ def test_closed_derivative_parts_match_the_eigenvectors():
             dA = rng.standard_normal((n, n))
             lam = jnp.asarray(_eig("closed", A))
             raw, cos, radius, scale = _parts_jit()(jnp.asarray(A), jnp.asarray(dA), lam)
-            B, D = R._balance(jnp.asarray(A))
+            B, D = eig_hessenberg._balance(jnp.asarray(A))
             w, vl, vr = jax.lax.linalg.eig(B)
-            order = np.asarray(R._sort_order(w))
-            raw_ref, cos_ref = R._raw_from_vectors(
+            order = np.asarray(eig_complex._sort_order(w))
+            raw_ref, cos_ref = eig_jvp._raw_from_vectors(
                 vl[:, order], vr[:, order], jnp.asarray(dA) / D[:, None] * D[None, :]
             )
             np.testing.assert_allclose(np.asarray(raw), np.asarray(raw_ref), rtol=1e-9)
             np.testing.assert_allclose(np.asarray(cos), np.asarray(cos_ref), rtol=1e-9)
-            np.testing.assert_allclose(float(scale), float(R._fro(B)), rtol=1e-14)
+            np.testing.assert_allclose(float(scale), float(eig_hessenberg._fro(B)), rtol=1e-14)
             assert np.all(np.asarray(radius) <= 1e-12 * float(scale))
 
 
@@ -545,17 +548,21 @@ def test_vectorised_replacements_of_library_calls():
     order of ``lexsort`` (ties, conjugate pairs and signed zeros included)."""
     k = np.arange(-1100.0, 1100.0)
     np.testing.assert_array_equal(
-        np.asarray(R._pow2(jnp.asarray(k))), np.exp2(np.clip(k, -1022, 1023))
+        np.asarray(eig_hessenberg._pow2(jnp.asarray(k))), np.exp2(np.clip(k, -1022, 1023))
     )
     x = np.concatenate([rng_x := np.random.default_rng(3).standard_normal(2000), [0.0, -8.0, 27.0]])
     x = x * 10.0 ** np.random.default_rng(4).uniform(-200, 200, x.size)
-    np.testing.assert_allclose(np.asarray(R._cbrt(jnp.asarray(x))), np.cbrt(x), rtol=4e-16, atol=0)
+    np.testing.assert_allclose(
+        np.asarray(eig_polynomial._cbrt(jnp.asarray(x))), np.cbrt(x), rtol=4e-16, atol=0
+    )
     c = np.concatenate([np.linspace(-1.0, 1.0, 20001), np.clip(rng_x, -1, 1)])
-    np.testing.assert_allclose(np.asarray(R._arccos(jnp.asarray(c))), np.arccos(c), atol=2e-15)
+    np.testing.assert_allclose(
+        np.asarray(eig_polynomial._arccos(jnp.asarray(c))), np.arccos(c), atol=2e-15
+    )
     rng = np.random.default_rng(5)
     vals = rng.integers(-2, 3, size=(500, 6)) + 1j * rng.integers(-2, 3, size=(500, 6))
     vals = vals.astype(complex)
-    got = np.asarray(R._sort(jnp.asarray(vals)))
+    got = np.asarray(eig_complex._sort(jnp.asarray(vals)))
     order = np.lexsort((-vals.imag, -vals.real), axis=-1)
     np.testing.assert_array_equal(got, np.take_along_axis(vals, order, axis=-1))
 
@@ -563,14 +570,14 @@ def test_vectorised_replacements_of_library_calls():
 @functools.cache
 def _null_vectors_jit(impl):
     null_vectors = {
-        "unrolled": R._hessenberg_null_vectors,
-        "scan": R._hessenberg_null_vectors_scan,
+        "unrolled": eig_hessenberg._hessenberg_null_vectors,
+        "scan": eig_hessenberg._hessenberg_null_vectors_scan,
     }[impl]
 
     def fun(A):
-        B, _ = R._balance(A)
-        H, _ = R._hessenberg(B, with_q=True)
-        lam = R._roots_matrix(A, "aberth", None)
+        B, _ = eig_hessenberg._balance(A)
+        H, _ = eig_hessenberg._hessenberg(B, with_q=True)
+        lam = eig_jvp._roots_matrix(A, "aberth", None)
         x, u = null_vectors(H, lam)
         return H, lam, x, u
 

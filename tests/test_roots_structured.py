@@ -19,7 +19,6 @@ so that the file's time is a handful of compilations."""
 from __future__ import annotations
 
 import functools
-import importlib
 
 import jax
 import jax.numpy as jnp
@@ -27,10 +26,9 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from jaxheli import objectives
-
 # The module, not the function of the same name that ``jaxheli`` exports.
-R = importlib.import_module("jaxheli.roots")
+from jaxheli import eig as R
+from jaxheli import objectives
 
 jax.config.update("jax_enable_x64", True)
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import jaxheli
-from jaxheli import _rotor_closed_form as cf
-from jaxheli.rotor import flapping, rotor_loads
+from jaxheli.model import _rotor_closed_form as cf
+from jaxheli.model import flapping, rotor_loads
 
 jax.config.update("jax_enable_x64", True)
 

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxheli.solvers import newton, newton_solve, polish_threshold
+from jaxheli._solvers import newton, newton_solve, polish_threshold
 
 
 def _sqrt_residual(x, c):

@@ -52,7 +52,7 @@ def _quartic_by_hand(d, flight):
 
 
 _general_model = jax.jit(jaxheli.longitudinal)  # given a trim: the rotor's general closed forms
-_general_loads = jax.jit(jaxheli.forces.wind_loads)
+_general_loads = jax.jit(jaxheli.model.wind_loads)
 
 
 def test_symmetric_flight_path_equals_the_general_one(model):
@@ -64,7 +64,7 @@ def test_symmetric_flight_path_equals_the_general_one(model):
     np.testing.assert_allclose(np.asarray(m.A), np.asarray(general.A), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(np.asarray(m.B), np.asarray(general.B), rtol=1e-12, atol=1e-12)
     force, moment, _, _ = _general_loads(HINGELESS, flight, m.trim.alpha, m.trim.controls)
-    W = HINGELESS.mass.mass * jaxheli.helicopter.G
+    W = HINGELESS.mass.mass * jaxheli.model.G
     tau = flight.climb_angle
     residual = [
         float(force[0]) / W - np.sin(tau),

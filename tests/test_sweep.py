@@ -8,7 +8,6 @@ once, at the sweep's smallest chunk size, and shared with ``test_plot.py``.
 from __future__ import annotations
 
 import csv
-import importlib
 import json
 import os
 import subprocess
@@ -24,7 +23,7 @@ import pytest
 import jaxheli
 
 # the module: once exported, ``jaxheli.sweep`` is the function
-S = importlib.import_module("jaxheli.sweep")
+S = jaxheli.sweeps
 
 ROOT = Path(__file__).resolve().parents[1]
 HELI = jaxheli.presets.load("generic_hingeless")
@@ -182,7 +181,7 @@ import gc, importlib, json, resource, sys, threading, time
 import jax, jax.numpy as jnp, numpy as np
 jax.config.update("jax_enable_x64", True)
 import jaxheli
-S = importlib.import_module("jaxheli.sweep")  # the module (jaxheli.sweep may be the function)
+S = jaxheli.sweeps
 
 def small(heli, flight):
     r = heli.rotor
@@ -270,7 +269,7 @@ import jax, numpy as np
 jax.config.update("jax_enable_x64", True)
 sys.path.insert(0, sys.argv[2])
 import jaxheli
-S = importlib.import_module("jaxheli.sweep")  # the module (jaxheli.sweep may be the function)
+S = jaxheli.sweeps
 from test_sweep import toy, PARAMS, SPEEDS, HELI
 
 assert len(jax.devices()) == 4, jax.devices()
@@ -438,7 +437,7 @@ def test_bad_arguments(kw, exc, match):
 @pytest.fixture(scope="module")
 def longitudinal_grid():
     return S.sweep(
-        S.longitudinal_roots,
+        jaxheli.pipelines.longitudinal_roots,
         HELI,
         {"rotor.lambda_beta": [1.04, 1.12], "tailplane.volume_ratio": [0.0, 0.14]},
         speeds=np.linspace(10.0, 70.0, 7),
@@ -450,7 +449,7 @@ def test_longitudinal_sweep_matches_the_model_point_by_point(longitudinal_grid):
     points."""
     res = longitudinal_grid
     assert res.n_invalid == 0 and res["roots"].shape == (2, 2, 7, 4)
-    one = jax.jit(S.longitudinal_roots)
+    one = jax.jit(jaxheli.pipelines.longitudinal_roots)
     for idx in ((0, 0, 0), (1, 1, 3), (0, 1, 6)):
         h = jaxheli.with_params(
             HELI,

@@ -28,8 +28,8 @@ import pytest
 
 import jaxheli
 import optim
-from jaxheli.flight import KNOT
-from jaxheli.solvers import newton, newton_solve
+from jaxheli._solvers import newton, newton_solve
+from jaxheli.model import KNOT
 from optim.design import Design
 
 jax.config.update("jax_enable_x64", True)

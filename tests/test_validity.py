@@ -12,7 +12,7 @@ import pytest
 
 import jaxheli
 from jaxheli import Flight, presets, validity, with_params
-from jaxheli._pytree import leaf_fields
+from jaxheli.pytree import leaf_fields
 
 jax.config.update("jax_enable_x64", True)
 
@@ -57,7 +57,7 @@ def test_every_ranged_leaf_out_of_range_is_flagged_and_named(code_of):
 
 def test_flight_leaves_and_cross_constraints_are_checked(code_of):
     fast = dataclasses.replace(FLIGHT, speed=40.0)
-    thin = jaxheli._pytree.replace(FLIGHT, density=0.1)  # unvalidated, as a traced value
+    thin = jaxheli.pytree.replace(FLIGHT, density=0.1)  # unvalidated, as a traced value
     assert int(code_of(HELI, thin)) & BIT
     assert validity.out_of_range(HELI, thin)[0].startswith("flight.density = 0.1")
     assert int(code_of(HELI, fast)) & BIT == 0

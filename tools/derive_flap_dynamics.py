@@ -1,9 +1,9 @@
 """Derive the rotor's flap (tip-path-plane) dynamics with SymPy; write
-``jaxheli/_flap_dynamics_closed_form.py``.
+``jaxheli/model/_flap_dynamics_closed_form.py``.
 
 Run from the repository root: ``python tools/derive_flap_dynamics.py`` (needs ``sympy``; not a
 runtime dependency). The blade-element model is the one of ``tools/derive_rotor.py`` (documented
-in ``jaxheli/rotor.py``), with the first-harmonic flapping now time-varying (multiblade
+in ``jaxheli/model/_rotor.py``), with the first-harmonic flapping now time-varying (multiblade
 coordinates, primes are derivatives with respect to the azimuth psi = Omega t):
 
     beta   = a0 - a1 cos(psi) - b1 sin(psi)
@@ -23,7 +23,7 @@ rolling shaft; ``jaxheli.rotor`` holds the rates constant and has no such term).
     x'' + C x' + K x = f0 + f_lam lambda + E (p', q'),     x = (a0, a1, b1),
 
 with C, K, E, f0, f_lam functions of the advance ratios, rates and controls. With
-``x' = x'' = p' = q' = 0`` it must be the harmonic balance of ``jaxheli.rotor.flapping``: the
+``x' = x'' = p' = q' = 0`` it must be the harmonic balance of ``jaxheli.model.flapping``: the
 script asserts that symbolically against ``tools/derive_rotor.py``, and asserts that the
 thrust and in-plane loads with the flap rates set to zero are those of the quasi-static rotor.
 The projection drops the b/rev periodic coefficients (the constant-coefficient approximation of
@@ -32,7 +32,6 @@ the multiblade transform, exact in hover; needs b >= 3 blades).
 
 from __future__ import annotations
 
-import datetime
 import importlib.util
 from pathlib import Path
 
@@ -120,7 +119,7 @@ for i in range(3):  # affine: nothing left over
     )  # fmt: skip
     assert sp.expand(rebuilt - rows[i]) == 0
 
-# Quasi-static limit: the harmonic balance of jaxheli.rotor.flapping, whose rows are the
+# Quasi-static limit: the harmonic balance of jaxheli.model.flapping, whose rows are the
 # (1, 2 cos, 2 sin) projection: lhs = diag(nu2, -(nu2-1), -(nu2-1)) - gamma H, rhs
 # gamma (h0 + h_lam lambda) + (0, 2 p, -2 q).
 sign = sp.diag(1, -1, -1)
@@ -196,13 +195,13 @@ def main() -> None:
         '"""Closed forms of the rotor\'s flap dynamics in multiblade coordinates (generated; do\n'
         "not edit).\n\n"
         "Written by ``tools/derive_flap_dynamics.py`` from the model documented in\n"
-        f"``jaxheli/flap_dynamics.py`` on {datetime.date.today().isoformat()}. Polynomials in the\n"
-        "advance ratios, inflow, rates, controls, flapping and flap rates; element-wise.\n"
+        "``jaxheli/model/_flap_dynamics.py``. Polynomials in the advance ratios, inflow,\n"
+        "rates, controls, flapping and flap rates; element-wise.\n"
         '"""\n\n'
         "# ruff: noqa\n"
         "# fmt: off\n"
     )
-    out = HERE.parent / "jaxheli" / "_flap_dynamics_closed_form.py"
+    out = HERE.parent / "jaxheli" / "model" / "_flap_dynamics_closed_form.py"
     out.write_text(header + "\n\n" + "\n\n\n".join([ode_src, thrust_src, loads_src]) + "\n")
     print(f"wrote {out}")
 

@@ -1,7 +1,8 @@
-"""Derive the main rotor's closed forms with SymPy and write ``jaxheli/_rotor_closed_form.py``.
+"""Derive the main rotor's closed forms with SymPy and write
+``jaxheli/model/_rotor_closed_form.py``.
 
 Run from the repository root: ``python tools/derive_rotor.py`` (needs ``sympy``; not a
-runtime dependency). The blade-element model is the one documented in ``jaxheli/rotor.py``:
+runtime dependency). The blade-element model is the one documented in ``jaxheli/model/_rotor.py``:
 
     u_T = r + mu_x sin(psi) + mu_y cos(psi)            u_R = -mu_x cos(psi) + mu_y sin(psi)
     theta = theta0 + twist r - A1 cos(psi) - B1 sin(psi)
@@ -18,7 +19,6 @@ integrals are exact: the mean of cos^i sin^j over a revolution is
 
 from __future__ import annotations
 
-import datetime
 from pathlib import Path
 
 import sympy as sp
@@ -144,14 +144,14 @@ def main() -> None:
     sources = [flap_src, thrust_src, loads_src, flap_sym_src, thrust_sym_src, loads_sym_src]
     header = (
         '"""Closed forms of the main rotor\'s blade-element integrals (generated; do not edit).\n\n'
-        "Written by ``tools/derive_rotor.py`` from the model documented in ``jaxheli/rotor.py``\n"
-        f"on {datetime.date.today().isoformat()}. Polynomials in the advance ratios, inflow,\n"
-        "rates, controls and flapping; element-wise, so they vectorise under ``vmap``.\n"
+        "Written by ``tools/derive_rotor.py`` from the model documented in\n"
+        "``jaxheli/model/_rotor.py``. Polynomials in the advance ratios, inflow, rates,\n"
+        "controls and flapping; element-wise, so they vectorise under ``vmap``.\n"
         '"""\n\n'
         "# ruff: noqa\n"
         "# fmt: off\n"
     )
-    out = Path(__file__).resolve().parents[1] / "jaxheli" / "_rotor_closed_form.py"
+    out = Path(__file__).resolve().parents[1] / "jaxheli" / "model" / "_rotor_closed_form.py"
     out.write_text(header + "\n\n" + "\n\n\n".join(sources) + "\n")
     print(f"wrote {out}")
 

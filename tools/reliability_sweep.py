@@ -1,4 +1,4 @@
-"""The 1e5-point random sweep of docs/PRECISION.md and issue 8: how many points are flagged and
+"""The 1e5-point random sweep of docs/PRECISION.md: how many points are flagged and
 why, whether any unflagged point is non-finite, and float32 against float64 on the same points.
 
 Run: ``python tools/reliability_sweep.py`` (about a minute on a 2-core CPU).
@@ -6,7 +6,6 @@ Run: ``python tools/reliability_sweep.py`` (about a minute on a 2-core CPU).
 
 from __future__ import annotations
 
-import importlib
 import time
 
 import jax
@@ -16,7 +15,7 @@ jax.config.update("jax_enable_x64", True)
 
 import jaxheli  # noqa: E402
 
-S = importlib.import_module("jaxheli.sweep")  # the module (jaxheli.sweep is also the function)
+S = jaxheli.sweeps
 N = 100_000
 SPEEDS_M_S = np.array([-10.0, 149.0])
 
@@ -37,8 +36,8 @@ def _params(h) -> dict[str, np.ndarray]:
 def _run(h):
     t = time.perf_counter()
     r = S.sweep(
-        S.longitudinal_roots, h, _params(h), speeds=SPEEDS_M_S, mode="random", n=N, seed=0,
-        progress=False,
+        jaxheli.pipelines.longitudinal_roots, h, _params(h), speeds=SPEEDS_M_S, mode="random",
+        n=N, seed=0, progress=False,
     )  # fmt: skip
     return r, time.perf_counter() - t
 

@@ -37,7 +37,7 @@ FORMATS = ("json", "npz", "mat")
 def model_data(heli, flight, kt, model, code: int, kind: str) -> dict:
     """Arrays and names of one linear model (plain Python and NumPy)."""
     from jaxheli import validity
-    from jaxheli.statespace import units_of
+    from jaxheli.linear._statespace import units_of
 
     states, inputs = tuple(model.state_names), tuple(model.input_names)
     A, B = np.asarray(model.A, float), np.asarray(model.B, float)

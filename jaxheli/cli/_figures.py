@@ -56,7 +56,7 @@ def check_outputs(args) -> None:
 
 
 def check_values(heli, values: dict, option: str) -> None:
-    from jaxheli.sweep import check_params
+    from jaxheli.sweeps._points import check_params
 
     try:
         check_params(heli, values)
@@ -97,13 +97,13 @@ def need_matplotlib() -> None:
 
 
 def model_fn(model: str):
-    from jaxheli.sweep import lateral_roots, longitudinal_roots
+    from jaxheli.pipelines import lateral_roots, longitudinal_roots
 
     return longitudinal_roots if model == "longitudinal" else lateral_roots
 
 
 def run_sweep(heli, params, speeds_ms, base_flight, args):
-    from jaxheli.sweep import sweep
+    from jaxheli.sweeps._sweep import sweep
 
     n = math.prod(len(v) for v in params.values()) * len(speeds_ms)
     if n > MAX_POINTS:

@@ -156,7 +156,7 @@ def _report(
         nd = model.nondimensional
         s = nd.scales
         names = [f for f in nd._fields if f != "scales"]
-        from jaxheli.derivatives import format_table
+        from jaxheli.linear._derivatives import format_table
 
         lines += [
             "",
@@ -281,11 +281,16 @@ def _root_rows(lam, names) -> list[dict]:
 
 
 def _derivative_items(model) -> dict:
-    from jaxheli.derivatives import LATERAL_NAMES, LATERAL_UNITS, LONGITUDINAL_NAMES, UNITS
+    from jaxheli.linear._derivatives import (
+        LATERAL_NAMES,
+        LATERAL_UNITS,
+        LONGITUDINAL_NAMES,
+        LONGITUDINAL_UNITS,
+    )
 
     d = model.derivatives
     if hasattr(d, "Xu"):
-        names, units = LONGITUDINAL_NAMES, UNITS
+        names, units = LONGITUDINAL_NAMES, LONGITUDINAL_UNITS
     elif hasattr(d, "Yv"):
         names, units = LATERAL_NAMES, LATERAL_UNITS
     else:  # the coupled model: the state matrix itself carries them

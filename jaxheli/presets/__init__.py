@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from importlib import resources
 
-from jaxheli.helicopter import Helicopter
+from jaxheli.model._helicopter import Helicopter
+
+__all__ = [
+    "load",
+    "names",
+    "path",
+]
 
 
 def names() -> list[str]:

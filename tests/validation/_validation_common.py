@@ -8,7 +8,7 @@ import jax
 import numpy as np
 
 import jaxheli
-from jaxheli._pytree import replace
+from jaxheli.pytree import replace
 
 jax.config.update("jax_enable_x64", True)
 

@@ -23,7 +23,7 @@ from _validation_common import N_BATCH, flight, load, loads_batch, trim
 from _validation_common import lateral_derivatives as jaxheli_lat
 from _validation_common import longitudinal_derivatives as jaxheli_lon
 
-from jaxheli.derivatives import LATERAL_NAMES, LONGITUDINAL_NAMES
+from jaxheli.linear import LATERAL_NAMES, LONGITUDINAL_NAMES
 
 jax.config.update("jax_enable_x64", True)
 

@@ -11,15 +11,11 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from jaxheli.rotor import actuator_disc_thrust
+from jaxheli._numerics import smooth_abs
+from jaxheli.model._rotor import actuator_disc_thrust
 
 #: Speed (m/s) below which airframe aerodynamics are smoothed to zero (keeps hover regular).
 V_EPS = 1e-2
-
-
-def smooth_abs(x):
-    """sqrt(x^2 + V_EPS^2): |x| away from zero, smooth and positive at zero."""
-    return jnp.sqrt(x**2 + V_EPS**2)
 
 
 def _at(position, force):
@@ -59,7 +55,7 @@ def tailplane_loads(heli, density, vel, omega, induced_velocity):
     v = _point_velocity(vel, omega, pos)
     u = v[0]
     w = v[2] - t.downwash_factor * induced_velocity
-    u_abs = smooth_abs(u)
+    u_abs = smooth_abs(u, V_EPS)
     lift = 0.5 * density * t.area * t.lift_slope * (u_abs * w + u * u_abs * t.setting)
     zero = jnp.zeros_like(lift)  # exact zeros: no tangents through the cross product
     return _at(pos, jnp.stack([zero, zero, -lift]))
@@ -70,7 +66,7 @@ def fin_loads(heli, density, vel, omega):
     f = heli.fin
     pos = jnp.stack([-(f.arm + heli.mass.cg_x), 0.0 * f.arm, -f.height])
     v = _point_velocity(vel, omega, pos)
-    side = -0.5 * density * f.area * f.lift_slope * smooth_abs(v[0]) * v[1]
+    side = -0.5 * density * f.area * f.lift_slope * smooth_abs(v[0], V_EPS) * v[1]
     zero = jnp.zeros_like(side)
     return _at(pos, jnp.stack([zero, side, zero]))
 

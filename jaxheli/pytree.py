@@ -14,11 +14,22 @@ bypasses ``__init__``: validation belongs to user input, not to JAX's internal p
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import jax
 import numpy as np
+
+__all__ = [
+    "check_value",
+    "is_concrete",
+    "key_name",
+    "leaf",
+    "leaf_fields",
+    "part",
+    "range_text",
+    "replace",
+    "static",
+]
 
 
 def leaf(
@@ -185,6 +196,14 @@ def leaf_fields(obj: Any, prefix: str = "") -> list[tuple[str, Any, dict]]:
     return out
 
 
+def key_name(k: Any) -> str:
+    """The name of one step of a pytree path (an attribute, a dict key or an index)."""
+    for attr in ("name", "key", "idx"):
+        if hasattr(k, attr):
+            return str(getattr(k, attr))
+    return str(k)
+
+
 def replace(obj: Any, **changes: Any) -> Any:
     """Functional update that skips validation (for traced values inside jit/grad/vmap)."""
     new = object.__new__(type(obj))
@@ -193,7 +212,3 @@ def replace(obj: Any, **changes: Any) -> Any:
     if changes:
         raise KeyError(f"{type(obj).__name__} has no field(s) {sorted(changes)}")
     return new
-
-
-def deg(x: float) -> float:
-    return math.radians(x)

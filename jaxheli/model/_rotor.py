@@ -35,14 +35,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxheli import _rotor_closed_form as cf
-from jaxheli.helicopter import Rotor
-from jaxheli.solvers import inverse3, matvec3, newton
-
-INFLOW_ITERATIONS = 8
-#: Typical magnitude of the momentum residual's terms (thrust-coefficient units), which sets
-#: the inflow solve's stopping threshold (:func:`jaxheli.solvers.polish_threshold`).
-INFLOW_RESIDUAL_SCALE = 0.01
+from jaxheli._solvers import inverse3, matvec3
+from jaxheli.model import _rotor_closed_form as cf
+from jaxheli.model._helicopter import Rotor
+from jaxheli.model._inflow import solve_inflow
 
 
 class RotorLoads(NamedTuple):
@@ -102,36 +98,6 @@ def flapping(mu, rates, controls, twist, gamma, nu2, symmetric: bool = False):
     return f0, f_lam
 
 
-def _momentum_residual(lam_i, params):
-    """Glauert: 2 lambda_i sqrt(mu^2 + lambda^2) - C_T(lambda), C_T affine in lambda."""
-    c0, c1, mu2, mu_z = params
-    lam = lam_i - mu_z
-    # At a zero-thrust hover (mu = lambda = 0, e.g. an unloaded tail rotor) the derivative of
-    # sqrt is inf * 0 = NaN; the double where gives there the exact limit, 0, of
-    # d(lambda_i |lambda|), and changes nothing elsewhere.
-    s = mu2 + lam**2
-    positive = s > 0.0
-    speed = jnp.where(positive, jnp.sqrt(jnp.where(positive, s, 1.0)), 0.0)
-    return 2.0 * lam_i * speed - (c0 + c1 * lam)
-
-
-def solve_inflow(c0, c1, mu2, mu_z):
-    """Induced inflow lambda_i for a thrust coefficient ``C_T = c0 + c1 lambda``.
-
-    ``mu2`` is the squared in-plane advance ratio, ``mu_z`` the velocity along the shaft
-    (down +) over the tip speed. Differentiated by the implicit-function theorem.
-    """
-    guess = jnp.sqrt(jnp.abs(c0) / 2.0 + 1e-8) + jnp.abs(mu_z)
-    x, _ = newton(
-        _momentum_residual,
-        jnp.atleast_1d(guess),
-        (c0, c1, mu2, mu_z),
-        INFLOW_ITERATIONS,
-        INFLOW_RESIDUAL_SCALE,
-    )
-    return x[0]
-
-
 def rotor_loads(
     rotor: Rotor, density, v_hub, omega_shaft, controls, symmetric: bool = False
 ) -> RotorLoads:
@@ -148,7 +114,7 @@ def rotor_loads(
         roll rate ``omega_shaft[0]`` and lateral cyclic ``A1`` (their values are then not
         read, nor differentiated): the closed forms without those terms, the same numbers at
         about 40% of the in-plane loads' operations. For the longitudinal trim and
-        derivatives (:mod:`jaxheli.trim`, :mod:`jaxheli.derivatives`), where those are exact
+        derivatives (:mod:`jaxheli.linear`, :mod:`jaxheli.linear`), where those are exact
         zeros by construction.
     """
     d = rotor.direction  # mirror a clockwise rotor into the anticlockwise frame

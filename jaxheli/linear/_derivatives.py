@@ -1,6 +1,6 @@
 """Stability and control derivatives by automatic differentiation of the force model.
 
-The derivatives are the Jacobian of :func:`jaxheli.forces.wind_loads` at trim, in Bramwell's
+The derivatives are the Jacobian of :func:`jaxheli.model.wind_loads` at trim, in Bramwell's
 wind axes (x along the flight path, z down, fixed in the body; MODEL.md 1). The inflow is
 re-solved at every perturbed state because the rotor solves it inside the force model.
 
@@ -23,11 +23,12 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxheli.flight import Flight
-from jaxheli.forces import body_loads, pitch_rotation, wind_loads
-from jaxheli.helicopter import G, Helicopter
-from jaxheli.solvers import matvec
-from jaxheli.trim import Trim, trim
+from jaxheli._solvers import matvec
+from jaxheli.linear._trim import Trim, trim
+from jaxheli.model._flight import Flight
+from jaxheli.model._forces import body_loads, wind_loads
+from jaxheli.model._frames import inertia_tensor, pitch_rotation, wind_axes_inertia
+from jaxheli.model._helicopter import G, Helicopter
 
 #: Names of the longitudinal derivatives, in table order.
 LONGITUDINAL_NAMES = (
@@ -35,7 +36,7 @@ LONGITUDINAL_NAMES = (
     "X_B1", "X_theta0", "Z_B1", "Z_theta0", "M_B1", "M_theta0",
 )  # fmt: skip
 
-UNITS = {
+LONGITUDINAL_UNITS = {
     "Xu": "1/s", "Xw": "1/s", "Xq": "m/(s rad)", "Zu": "1/s", "Zw": "1/s", "Zq": "m/(s rad)",
     "Mu": "rad/(m s)", "Mw": "rad/(m s)", "Mq": "1/s", "Mwdot": "rad/m",
     "X_B1": "m/(s^2 rad)", "X_theta0": "m/(s^2 rad)", "Z_B1": "m/(s^2 rad)",
@@ -47,7 +48,8 @@ class LongitudinalDerivatives(NamedTuple):
     """Longitudinal stability and control derivatives, wind axes, per unit mass / Iyy.
 
     Attribute access by the usual names (``d.Xu``, ``d.Mq``, ``d.M_B1``...); units in
-    :data:`UNITS`. ``Iyy`` (kg m^2) and ``mass`` (kg) are carried to form force derivatives.
+    :data:`LONGITUDINAL_UNITS`. ``Iyy`` (kg m^2) and ``mass`` (kg) are carried to form force
+    derivatives.
     """
 
     Xu: jax.Array
@@ -71,7 +73,7 @@ class LongitudinalDerivatives(NamedTuple):
 
     def table(self) -> str:
         """A readable table of the derivatives with units."""
-        return format_table({n: getattr(self, n) for n in LONGITUDINAL_NAMES}, UNITS)
+        return format_table({n: getattr(self, n) for n in LONGITUDINAL_NAMES}, LONGITUDINAL_UNITS)
 
 
 def format_table(values: dict, units: dict) -> str:
@@ -79,12 +81,6 @@ def format_table(values: dict, units: dict) -> str:
     for name, v in values.items():
         lines.append(f"{name:<12}{float(v) + 0.0:>14.6g}  {units.get(name, '')}")
     return "\n".join(lines)
-
-
-def wind_axes_pitch_inertia(heli: Helicopter, trim_state: Trim):
-    """Iyy is unchanged by the rotation from body to wind axes about y (MODEL.md 1)."""
-    del trim_state
-    return heli.mass.Iyy
 
 
 def downwash_lag(heli: Helicopter, flight: Flight, trim_state: Trim):
@@ -151,7 +147,7 @@ def _derivatives(heli, flight, trim_state, symmetric: bool) -> LongitudinalDeriv
     # columns (u, w, q, B1, theta0, dv_i at the tailplane)
     J = jnp.concatenate([J_states[:, :3], J_inputs, J_states[:, 3:]], axis=1)
     m = heli.mass.mass
-    Iyy = wind_axes_pitch_inertia(heli, trim_state)
+    Iyy = heli.mass.Iyy  # unchanged by the rotation to wind axes, which is about y
     X, Z, M, VI = J[0] / m, J[1] / m, J[2] / Iyy, J[3]
     lag = downwash_lag(heli, flight, trim_state)
     dvi_dw = VI[1]
@@ -293,36 +289,6 @@ class LateralDerivatives(NamedTuple):
         return format_table({n: getattr(self, n) for n in LATERAL_NAMES}, LATERAL_UNITS)
 
 
-def inertia_tensor(heli: Helicopter):
-    """Body-axes inertia tensor (kg m^2) with the usual sign of the product term."""
-    m = heli.mass
-    z = 0.0 * m.Ixx
-    return jnp.array([[m.Ixx, z, -m.Ixz], [z, m.Iyy, z], [-m.Ixz, z, m.Izz]])
-
-
-def rotate_inertia(J, alpha):
-    """Inertia tensor in axes pitched by ``-alpha`` from the body (body -> wind axes):
-    ``J_w = R^T J_b R`` with ``R`` = :func:`jaxheli.forces.pitch_rotation` (``v_b = R v_w``)."""
-    R = pitch_rotation(alpha)
-    return R.T @ J @ R
-
-
-def wind_axes_inertia(heli: Helicopter, trim_state: Trim):
-    """``(Ixx, Iyy, Izz, Ixz)`` in the trim's flight-path axes (MODEL.md 1)."""
-    J = rotate_inertia(inertia_tensor(heli), trim_state.alpha)
-    return J[0, 0], J[1, 1], J[2, 2], -J[0, 2]
-
-
-def rotate_derivatives(D, alpha):
-    """Transform a 6x6 matrix of force/moment derivatives with respect to (u, v, w, p, q, r)
-    from wind to body axes (pitch by ``alpha``): forces, moments, velocities and rates are all
-    vectors, so ``D_b = blkdiag(R, R) D_w blkdiag(R, R)^T``. Use ``-alpha`` for the inverse."""
-    R = pitch_rotation(alpha)
-    Z = jnp.zeros_like(R)
-    T = jnp.block([[R, Z], [Z, R]])
-    return T @ D @ T.T
-
-
 def lateral_derivatives(
     heli: Helicopter, flight: Flight, trim_state: Trim | None = None
 ) -> LateralDerivatives:
@@ -341,7 +307,7 @@ def lateral_derivatives(
 
     dtype = jnp.result_type(float, trim_state.alpha)
     J = jnp.concatenate(state_and_control_jacobians(loads, 3, 2, dtype), axis=1)
-    Ixx, _, Izz, Ixz = wind_axes_inertia(heli, trim_state)
+    Ixx, _, Izz, Ixz = wind_axes_inertia(heli, trim_state.alpha)
     m = heli.mass.mass
     Y, L, N = J[0] / m, J[1] / Ixx, J[2] / Izz
     return LateralDerivatives(
@@ -437,7 +403,7 @@ class BodyDerivatives(NamedTuple):
 
 
 def body_derivatives(heli: Helicopter, flight: Flight, trim_state: Trim | None = None):
-    """Derivatives of :func:`jaxheli.forces.body_loads` at the trim, in body axes."""
+    """Derivatives of :func:`jaxheli.model.body_loads` at the trim, in body axes."""
     if trim_state is None:
         trim_state = trim(heli, flight)
     R = pitch_rotation(trim_state.alpha)

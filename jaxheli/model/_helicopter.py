@@ -23,7 +23,7 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
-from jaxheli._pytree import check_value, is_concrete, leaf, part, replace, static
+from jaxheli.pytree import check_value, is_concrete, leaf, part, replace, static
 
 #: Density at which a Lock number given on input is converted to a blade flap inertia.
 SEA_LEVEL_DENSITY = 1.225

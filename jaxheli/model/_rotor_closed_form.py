@@ -1,8 +1,8 @@
 """Closed forms of the main rotor's blade-element integrals (generated; do not edit).
 
-Written by ``tools/derive_rotor.py`` from the model documented in ``jaxheli/rotor.py``
-on 2026-12-16. Polynomials in the advance ratios, inflow,
-rates, controls and flapping; element-wise, so they vectorise under ``vmap``.
+Written by ``tools/derive_rotor.py`` from the model documented in
+``jaxheli/model/_rotor.py``. Polynomials in the advance ratios, inflow, rates,
+controls and flapping; element-wise, so they vectorise under ``vmap``.
 """
 
 # ruff: noqa

@@ -11,39 +11,18 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxheli import airframe
-from jaxheli.rotor import rotor_loads
+from jaxheli.model import _airframe as airframe
+from jaxheli.model._frames import rotate_y
+from jaxheli.model._rotor import rotor_loads
 
 
 class Loads(NamedTuple):
     """Aerodynamic (non-gravity) loads about the CG: ``force`` (N), ``moment`` (N m), and the
-    main-rotor state they came with (``rotor``: :class:`jaxheli.rotor.RotorLoads`)."""
+    main-rotor state they came with (``rotor``: :class:`jaxheli.model.RotorLoads`)."""
 
     force: jax.Array
     moment: jax.Array
     rotor: object
-
-
-def shaft_rotation(shaft_tilt):
-    """Rows are the shaft axes in body axes; the shaft leans forward by ``shaft_tilt``."""
-    c, s = jnp.cos(shaft_tilt), jnp.sin(shaft_tilt)
-    z = 0.0 * c
-    return jnp.array([[c, z, s], [z, z + 1.0, z], [-s, z, c]])
-
-
-def pitch_rotation(alpha):
-    """Wind -> body axes for a body pitched nose-up by ``alpha`` from the wind x axis:
-    ``v_body = R @ v_wind``."""
-    c, s = jnp.cos(alpha), jnp.sin(alpha)
-    z = 0.0 * c
-    return jnp.array([[c, z, -s], [z, z + 1.0, z], [s, z, c]])
-
-
-def _rotate_y(c, s, v):
-    """``[[c, 0, s], [0, 1, 0], [-s, 0, c]] @ v`` written out: the same numbers as the matrix
-    product, but the y component passes through untouched, so an exact zero (a constant, no
-    tangent, unbatched under ``vmap``) stays one (the trim's side velocity and rates)."""
-    return jnp.stack([c * v[0] + s * v[2], v[1], c * v[2] - s * v[0]])
 
 
 def body_loads(heli, density, vel, omega, controls, dvi_tail=0.0, symmetric=False) -> Loads:
@@ -52,7 +31,7 @@ def body_loads(heli, density, vel, omega, controls, dvi_tail=0.0, symmetric=Fals
     ``controls = (theta0, A1, B1, theta_t)`` in rad. The tailplane sees the main-rotor induced
     velocity plus ``dvi_tail`` (m/s): the derivative engine differentiates with respect to it
     to form the downwash-lag derivative ``Mwdot``. ``symmetric`` (static): the side
-    velocity, roll rate and lateral cyclic are zero, see :func:`jaxheli.rotor.rotor_loads`.
+    velocity, roll rate and lateral cyclic are zero, see :func:`jaxheli.model.rotor_loads`.
     """
 
     def quasi_static(v_hub, omega_shaft):
@@ -66,15 +45,15 @@ def assemble_loads(heli, density, vel, omega, controls, rotor_fn, dvi_tail=0.0):
     """:func:`body_loads` with the main rotor given by ``rotor_fn(v_hub, omega_shaft) ->
     (RotorLoads, extra)`` (hub velocity, m/s, and body rate, rad/s, both in shaft axes):
     the rotor moved to the CG and summed with the airframe parts. Returns ``(Loads, extra)``;
-    the flap-state model (:mod:`jaxheli.flap_dynamics`) passes its own rotor here."""
+    the flap-state model (:mod:`jaxheli.model`) passes its own rotor here."""
     r = heli.rotor
     # Shaft axes: shaft_rotation(shaft_tilt) @ v, written out (see _rotate_y).
     c, s = jnp.cos(r.shaft_tilt), jnp.sin(r.shaft_tilt)
     hub = jnp.stack([r.hub_x - heli.mass.cg_x, 0.0 * r.hub_x, -r.hub_height])
     v_hub = vel + jnp.cross(omega, hub)
-    rl, extra = rotor_fn(_rotate_y(c, s, v_hub), _rotate_y(c, s, omega))
-    f_rotor = _rotate_y(c, -s, rl.force)
-    m_rotor = _rotate_y(c, -s, rl.hub_moment) + jnp.cross(hub, f_rotor)
+    rl, extra = rotor_fn(rotate_y(c, s, v_hub), rotate_y(c, s, omega))
+    f_rotor = rotate_y(c, -s, rl.force)
+    m_rotor = rotate_y(c, -s, rl.hub_moment) + jnp.cross(hub, f_rotor)
     v_i = rl.lambda_i * r.omega * r.radius
     # Absent parts (static) are left out of the program, not computed with zero areas.
     parts = [(f_rotor, m_rotor)]
@@ -101,10 +80,10 @@ def wind_loads(
     increments; ``dvi_tail`` an increment of the induced velocity at the tailplane (m/s).
     ``symmetric`` (static) asserts symmetric flight: ``v``, ``p`` and the lateral cyclic
     ``A1`` (with its increment) are zero, so the rotor drops their terms
-    (:func:`jaxheli.rotor.rotor_loads`); only for the longitudinal trim and derivatives.
+    (:func:`jaxheli.model.rotor_loads`); only for the longitudinal trim and derivatives.
     Returns ``(force_wind, moment_wind, rotor_loads, induced_velocity)``.
     """
-    # pitch_rotation(alpha) @ v is _rotate_y(c, -s, v), its transpose _rotate_y(c, s, v).
+    # pitch_rotation(alpha) @ v is rotate_y(c, -s, v), its transpose rotate_y(c, s, v).
     ca, sa = jnp.cos(alpha), jnp.sin(alpha)
     if dx is None:
         # The undisturbed motion: exact zeros for the side velocity and the rates (constants,
@@ -113,9 +92,9 @@ def wind_loads(
         vel = jnp.stack([ca * flight.speed, zero, sa * flight.speed])
         omega = jnp.stack([zero, zero, zero])
     else:
-        vel = _rotate_y(ca, -sa, jnp.stack([flight.speed + dx[0], dx[1], dx[2]]))
-        omega = _rotate_y(ca, -sa, dx[3:6])
+        vel = rotate_y(ca, -sa, jnp.stack([flight.speed + dx[0], dx[1], dx[2]]))
+        omega = rotate_y(ca, -sa, dx[3:6])
     c = controls if dcontrols is None else controls + dcontrols
     loads = body_loads(heli, flight.density, vel, omega, c, dvi_tail, symmetric)
     v_i = loads.rotor.lambda_i * heli.rotor.omega * heli.rotor.radius
-    return _rotate_y(ca, sa, loads.force), _rotate_y(ca, sa, loads.moment), loads.rotor, v_i
+    return rotate_y(ca, sa, loads.force), rotate_y(ca, sa, loads.moment), loads.rotor, v_i

@@ -2,8 +2,8 @@
 not edit).
 
 Written by ``tools/derive_flap_dynamics.py`` from the model documented in
-``jaxheli/flap_dynamics.py`` on 2026-12-12. Polynomials in the
-advance ratios, inflow, rates, controls, flapping and flap rates; element-wise.
+``jaxheli/model/_flap_dynamics.py``. Polynomials in the advance ratios, inflow,
+rates, controls, flapping and flap rates; element-wise.
 """
 
 # ruff: noqa

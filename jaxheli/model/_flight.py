@@ -5,7 +5,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from jaxheli._pytree import leaf, part
+from jaxheli.pytree import leaf, part
 
 KNOT = 1852.0 / 3600.0  #: one knot in m/s
 

@@ -16,26 +16,24 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxheli.derivatives import (
-    BodyDerivatives,
+from jaxheli.linear._derivatives import (
     LateralDerivatives,
     LateralNondimensional,
     LongitudinalDerivatives,
     NondimensionalDerivatives,
     _symmetric_derivatives,
-    body_derivatives,
     derivatives,
     lateral_derivatives,
     lateral_nondimensional,
     nondimensional,
 )
-from jaxheli.flight import Flight
-from jaxheli.helicopter import G, Helicopter
-from jaxheli.trim import Trim, trim
+from jaxheli.linear._trim import Trim, trim
+from jaxheli.model._flight import Flight
+from jaxheli.model._helicopter import G, Helicopter
 
 #: SI unit of every state and input name the models use (velocities in m/s, rates in rad/s,
 #: attitudes and controls in rad; Bramwell's non-dimensional states are ratios).
-UNITS = {
+STATE_UNITS = {
     "u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
     "theta": "rad", "phi": "rad", "psi": "rad",
     "B1": "rad", "A1": "rad", "theta0": "rad", "theta_t": "rad",
@@ -47,8 +45,8 @@ UNITS = {
 
 
 def units_of(names) -> tuple[str, ...]:
-    """The SI units of state or input ``names`` (see :data:`UNITS`)."""
-    return tuple(UNITS[n] for n in names)
+    """The SI units of state or input ``names`` (see :data:`STATE_UNITS`)."""
+    return tuple(STATE_UNITS[n] for n in names)
 
 
 LONGITUDINAL_STATES = ("u", "w", "q", "theta")
@@ -256,106 +254,3 @@ def lateral(
     A, B = lateral_matrices(d, flight, t.bank_angle, heading)
     A_hat, B_hat = lateral_nondimensional_matrices(nd, flight, t.bank_angle, heading)
     return LateralModel(A, B, A_hat, B_hat, nd.scales.t_hat, t, d, nd, heading)
-
-
-# ------------------------------------------------------------------------------- coupled
-COUPLED_STATES = ("u", "w", "q", "theta", "v", "p", "r", "phi", "psi")
-COUPLED_INPUTS = ("B1", "theta0", "A1", "theta_t")
-
-
-class CoupledModel(NamedTuple):
-    """Coupled 8-state (9 with heading) body-axis model about the full trim.
-
-    State ``(u, w, q, theta, v, p, r, phi[, psi])`` (m/s, rad/s, rad; body axes), inputs
-    ``(B1, theta0, A1, theta_t)`` (rad). Keeps the rotor's pitch-roll cross-coupling.
-    """
-
-    A: jax.Array
-    B: jax.Array
-    trim: Trim
-    derivatives: BodyDerivatives
-    heading: bool
-
-    @property
-    def state_names(self):
-        return COUPLED_STATES if self.heading else COUPLED_STATES[:8]
-
-    input_names = COUPLED_INPUTS
-
-
-def coupled_matrices(d: BodyDerivatives, pitch, roll, heading=True):
-    """Padfield's linearisation (4.41-4.45) of the rigid-body equations about a trim with body
-    velocity ``d.velocity`` (no sideslip), Euler angles ``pitch``, ``roll``, zero rates."""
-    U, W = d.velocity[0], d.velocity[2]
-    m = d.mass
-    # Column order of the body derivatives: (u, v, w, p, q, r); state order here:
-    # (u, w, q, theta, v, p, r, phi, psi).
-    cols = jnp.array([0, 2, 4, 1, 3, 5])  # u w q v p r -> body columns
-    Fx = d.F[:, cols] / m  # forces per unit mass, columns (u w q v p r)
-    Mo = d.Mo[:, cols]
-    cth, sth, cph, sph = jnp.cos(pitch), jnp.sin(pitch), jnp.cos(roll), jnp.sin(roll)
-    z = 0.0 * U
-    n = 9
-    Fm = jnp.zeros((n, n), dtype=Fx.dtype)
-    Mm = jnp.eye(n, dtype=Fx.dtype)
-    idx_lin = jnp.array([0, 1, 2, 4, 5, 6])  # state positions of u w q v p r
-    # Translational equations: rows u (0), w (1), v (4).
-    for row, frow in ((0, 0), (4, 1), (1, 2)):
-        Fm = Fm.at[row, idx_lin].set(Fx[frow])
-    # Kinematic velocity terms: udot = -W q + V r..., vdot = -U r + W p, wdot = U q - V p.
-    Fm = Fm.at[0, 2].add(-W).at[4, 6].add(-U).at[4, 5].add(W).at[1, 2].add(U)
-    # Gravity.
-    Fm = Fm.at[0, 3].add(-G * cth)
-    Fm = Fm.at[4, 3].add(-G * sth * sph).at[4, 7].add(G * cth * cph)
-    Fm = Fm.at[1, 3].add(-G * sth * cph).at[1, 7].add(-G * cth * sph)
-    # Rotational equations: J omega_dot = moments (rows q (2), p (5), r (6)).
-    for row, mrow in ((5, 0), (2, 1), (6, 2)):
-        Fm = Fm.at[row, idx_lin].set(Mo[mrow])
-    J = d.J
-    rot = jnp.array([5, 2, 6])  # p q r state positions
-    Mm = Mm.at[rot[:, None], rot[None, :]].set(J)
-    # Downwash lag: Iyy qdot - Mwdot dw_wind/dt, with w_wind = -sin(alpha) u + cos(alpha) w.
-    Mm = Mm.at[2, 0].add(d.Mwdot * jnp.sin(d.alpha)).at[2, 1].add(-d.Mwdot * jnp.cos(d.alpha))
-    # Euler-angle kinematics.
-    tth = sth / cth
-    Fm = Fm.at[3, 2].set(cph + z).at[3, 6].set(-sph)
-    Fm = Fm.at[7, 5].set(1.0 + z).at[7, 2].set(sph * tth).at[7, 6].set(cph * tth)
-    Fm = Fm.at[8, 2].set(sph / cth).at[8, 6].set(cph / cth)
-    # Controls: body derivative columns (theta0, A1, B1, theta_t) -> inputs (B1, theta0, A1, tt).
-    ccols = jnp.array([2, 0, 1, 3])
-    Fc = d.F_c[:, ccols] / m
-    Mc = d.Mo_c[:, ccols]
-    Gm = jnp.zeros((n, 4), dtype=Fx.dtype)
-    for row, frow in ((0, 0), (4, 1), (1, 2)):
-        Gm = Gm.at[row].set(Fc[frow])
-    for row, mrow in ((5, 0), (2, 1), (6, 2)):
-        Gm = Gm.at[row].set(Mc[mrow])
-    Minv = jnp.linalg.inv(Mm)
-    A, B = Minv @ Fm, Minv @ Gm
-    if not heading:
-        A, B = A[:8, :8], B[:8]
-    return A, B
-
-
-def coupled(
-    heli: Helicopter,
-    flight: Flight,
-    trim_state: Trim | None = None,
-    *,
-    heading: bool = False,
-    flapping: bool = False,
-):
-    """Coupled body-axis model about the full trim (pitch and bank attitude).
-
-    ``flapping=True`` adds the rotor's flap states (coning, longitudinal and lateral tilt and
-    their rates; :func:`jaxheli.flap_dynamics.coupled_with_flapping`), for feedback designs
-    whose bandwidth approaches the flap regressing mode.
-    """
-    if flapping:
-        from jaxheli.flap_dynamics import coupled_with_flapping  # imports this module
-
-        return coupled_with_flapping(heli, flight, trim_state, heading=heading)
-    t = trim(heli, flight) if trim_state is None else trim_state
-    d = body_derivatives(heli, flight, t)
-    A, B = coupled_matrices(d, t.pitch_attitude, t.roll_attitude, heading)
-    return CoupledModel(A, B, t, d, heading)

@@ -10,7 +10,7 @@ side force and rolling moment; the rotation direction sets their signs.
 Longitudinal trim (``lateral=False``, Bramwell's symmetric-flight split): ``theta0, B1,
 alpha`` only, with ``A1 = theta_t = phi = 0`` and the yaw, roll and side-force balance left
 open. Solved by Newton steps (at most ``TRIM_ITERATIONS``, each point stopping once
-converged) and differentiated by the implicit-function theorem (:mod:`jaxheli.solvers`).
+converged) and differentiated by the implicit-function theorem (:mod:`jaxheli._solvers`).
 
 Where the trim does not converge (``Trim.converged`` False), every derivative through it is
 NaN, in forward and reverse mode: the implicit-function derivative describes the equilibrium,
@@ -25,10 +25,11 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxheli.flight import Flight
-from jaxheli.forces import wind_loads
-from jaxheli.helicopter import G, Helicopter
-from jaxheli.solvers import newton_solve
+from jaxheli._solvers import newton_solve
+from jaxheli.model._flight import Flight
+from jaxheli.model._forces import wind_loads
+from jaxheli.model._frames import euler_angles
+from jaxheli.model._helicopter import G, Helicopter
 
 TRIM_ITERATIONS = 8
 #: Trim counts as converged when every scaled residual (forces / W, moment / (W R)) is below.
@@ -165,29 +166,6 @@ def initial_guess(heli: Helicopter, flight: Flight) -> jax.Array:
     return jnp.stack([theta0, B1, alpha, 0.0 * mu, theta_t, phi])
 
 
-def euler_angles(alpha, bank, climb_angle):
-    """Pitch and roll Euler angles (3-2-1) of a body pitched ``alpha`` above the flight path
-    in flight-path axes rolled by ``bank`` on a path climbing at ``climb_angle``."""
-    c = rotation_y(alpha) @ rotation_x(bank) @ rotation_y(climb_angle)  # earth -> body
-    pitch = -jnp.arcsin(jnp.clip(c[0, 2], -1.0, 1.0))
-    roll = jnp.arctan2(c[1, 2], c[2, 2])
-    return pitch, roll
-
-
-def rotation_x(a):
-    """Axes rotation by ``a`` about x (earth -> rolled axes)."""
-    c, s = jnp.cos(a), jnp.sin(a)
-    z, o = 0.0 * c, 1.0 + 0.0 * c
-    return jnp.array([[o, z, z], [z, c, s], [z, -s, c]])
-
-
-def rotation_y(a):
-    """Axes rotation by ``a`` about y (nose up +)."""
-    c, s = jnp.cos(a), jnp.sin(a)
-    z, o = 0.0 * c, 1.0 + 0.0 * c
-    return jnp.array([[c, z, -s], [z, o, z], [s, z, c]])
-
-
 def trim(heli: Helicopter, flight: Flight, *, lateral: bool = True) -> Trim:
     """Trim ``heli`` in ``flight``; differentiable in every leaf of both (implicit function).
 
@@ -195,7 +173,7 @@ def trim(heli: Helicopter, flight: Flight, *, lateral: bool = True) -> Trim:
     symmetric longitudinal trim of Bramwell's split (A1, theta_t and bank held at zero).
 
     ``converged`` is ``residual < trim_tolerance(dtype)`` (finite): the same test, passed to
-    :func:`jaxheli.solvers.newton_solve` as its ``tolerance``, makes the derivatives NaN
+    :func:`jaxheli._solvers.newton_solve` as its ``tolerance``, makes the derivatives NaN
     (``jax.grad``, ``jvp``, ``jacfwd``) where the trim did not converge, and leaves them, and
     every value, unchanged where it did.
 

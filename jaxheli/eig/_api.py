@@ -1,0 +1,241 @@
+"""The public eigenvalue functions: :func:`roots` and what designers read from them (damping
+ratio, natural frequency, period, times to half and double amplitude, spectral abscissa), the
+characteristic polynomial and a ``damp``-style table. The methods, their accuracy and the
+derivative rules are described in ``docs/EIGENVALUES.md``."""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Literal
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+from jaxheli.eig._complex import LN2, _complex_dtype, _safe_abs
+from jaxheli.eig._hessenberg import _charpoly, _faddeev_leverrier, _pow2
+from jaxheli.eig._jvp import _roots_matrix
+
+Method = Literal["lapack", "aberth", "closed"]
+#: The backends of :func:`roots`.
+METHODS: tuple[str, ...] = ("lapack", "aberth", "closed")
+
+
+# ---------------------------------------------------------------------------------------------
+# Public API
+# ---------------------------------------------------------------------------------------------
+
+
+def roots(A: jax.Array, method: Method = "lapack", *, eps: float | None = None) -> jax.Array:
+    """Eigenvalues of the real square matrix ``A`` (..., n, n), complex, in a fixed order.
+
+    Order: real part descending (least stable first), then imaginary part descending, so a
+    conjugate pair comes out as ``(s + i w, s - i w)``; pairs are exactly conjugate and real
+    roots have an imaginary part of exactly 0. ``method`` is ``"lapack"`` (default),
+    ``"aberth"`` (pure XLA, any n) or ``"closed"`` (pure XLA, n <= 4); see
+    ``docs/EIGENVALUES.md`` for their accuracy. Differentiable (``custom_jvp``; the pure-XLA
+    backends twice), with a regularised derivative where eigenvalues coincide or the matrix is
+    defective (``docs/EIGENVALUES.md``; ``eps`` is its threshold on the relative validity
+    radius ``rho_i``, default :func:`default_regularization`, 0 to switch it off). Batched
+    over leading axes and by ``vmap``; compiled (``jit``) per shape, also when called eagerly.
+    """
+    A = jnp.asarray(A)
+    if A.ndim < 2 or A.shape[-1] != A.shape[-2]:
+        raise ValueError(f"roots: expected a square matrix (..., n, n), got shape {A.shape}")
+    if method not in METHODS:
+        raise ValueError(f"roots: unknown method {method!r}, expected one of {METHODS}")
+    if jnp.iscomplexobj(A):
+        raise TypeError("roots: A must be real")
+    if not jnp.issubdtype(A.dtype, jnp.floating):
+        A = A.astype(jnp.result_type(float))
+    n = A.shape[-1]
+    if method == "closed" and n > 4:
+        raise ValueError(f"roots: method='closed' needs n <= 4, got n = {n}")
+    if n == 1:
+        return A[..., 0].astype(_complex_dtype(A.dtype))
+    return _roots_batched(A, method, None if eps is None else float(eps))
+
+
+@partial(jax.jit, static_argnames=("method", "eps"))
+def _roots_batched(A, method: str, eps: float | None):
+    # jit: one compiled program per shape, also for eager calls (op-by-op dispatch of the
+    # pure-XLA pipeline would cost ~0.1 s a call).
+    fun = partial(_roots_matrix, method=method, eps=eps)
+    if method != "lapack":
+        fun = partial(_power_of_two_scaled, fun)
+    for _ in range(A.ndim - 2):
+        fun = jax.vmap(fun)
+    return fun(A)
+
+
+def _power_of_two_scaled(fun, A):
+    """``fun(A)`` (the eigenvalues, homogeneous of degree 1) as ``s fun(A / s)`` with ``s`` the
+    power of two nearest below ``max |a_ij|``: exact (no rounding), and the characteristic
+    polynomial of ``A / s`` has coefficients of order 1, where those of ``A`` grow as
+    ``||A||^n`` and overflow float32 from entries of about 1e9 (the matrices of failed trims
+    reach that). Float64 would need entries of about 1e77, so there ``fun(A)`` is returned as
+    it is (the scaling would double the cost of the closed form). ``s`` is a constant for the
+    derivative."""
+    if jnp.finfo(A.dtype).bits >= 64:
+        return fun(A)
+    big = lax.stop_gradient(jnp.max(jnp.abs(A)))
+    ok = jnp.isfinite(big) & (big > 0)
+    _, e = jnp.frexp(jnp.where(ok, big, 1.0))  # big = m 2^e, 1/2 <= m < 1: bit operations
+    k = (e - 1).astype(A.dtype)
+    return fun(A * _pow2(-k)) * _pow2(k)
+
+
+def spectral_abscissa(lam: jax.Array, axis: int = -1) -> jax.Array:
+    """``max Re(lambda)`` along ``axis`` (1/s): the growth rate of the least stable mode.
+
+    Differentiable almost everywhere; where several roots share the maximum (a conjugate
+    pair, always) the gradient is shared equally between them. Near a defective (Jordan)
+    root its derivative grows like ``1/sqrt(gap)``: for optimisation use the smooth
+    :func:`jaxheli.objectives.smooth_spectral_abscissa`.
+    """
+    return jnp.max(jnp.real(lam), axis=axis)
+
+
+def natural_frequency(lam: jax.Array) -> jax.Array:
+    """|lambda| (rad/s for dimensional roots); 0 at lambda = 0 with a finite gradient."""
+    return _safe_abs(lam)
+
+
+def damping_ratio(lam: jax.Array) -> jax.Array:
+    """zeta = -Re(lambda)/|lambda|; 0 at lambda = 0 (finite gradient)."""
+    mag = _safe_abs(lam)
+    pos = mag > 0
+    return jnp.where(pos, -lam.real / jnp.where(pos, mag, 1.0), 0.0)
+
+
+def period(lam: jax.Array) -> jax.Array:
+    """Period of oscillation 2 pi / |Im(lambda)| (s); inf for real roots."""
+    w = jnp.abs(lam.imag)
+    pos = w > 0
+    return jnp.where(pos, 2.0 * jnp.pi / jnp.where(pos, w, 1.0), jnp.inf)
+
+
+def time_to_half(lam: jax.Array) -> jax.Array:
+    """Time to half amplitude ln 2 / (-Re lambda) (s) for decaying roots, else inf."""
+    s = -lam.real
+    pos = s > 0
+    return jnp.where(pos, LN2 / jnp.where(pos, s, 1.0), jnp.inf)
+
+
+def time_to_double(lam: jax.Array) -> jax.Array:
+    """Time to double amplitude ln 2 / Re(lambda) (s) for growing roots, else inf."""
+    s = lam.real
+    pos = s > 0
+    return jnp.where(pos, LN2 / jnp.where(pos, s, 1.0), jnp.inf)
+
+
+def characteristic_polynomial(
+    A: jax.Array, method: Literal["hessenberg", "faddeev-leverrier"] = "hessenberg"
+) -> jax.Array:
+    """Coefficients of det(s I - A), highest power first (leading 1); batched over leading axes.
+
+    ``"hessenberg"`` (default): balancing, Householder reduction to Hessenberg form and La
+    Budde's recursion, which stays accurate for stiff 8- and 12-state spectra; its derivative
+    (``custom_jvp``) is the exact ``dc_k = -trace(M_{k-1} dA)`` with the adjugate polynomial
+    ``adj(s I - A) = sum_k s^(n-1-k) M_k``, a polynomial in ``A``: smooth everywhere, defective
+    and derogatory matrices included (it never differentiates through the reduction).
+    ``"faddeev-leverrier"``: the trace recursion, exact in exact arithmetic and fine for the 4- and
+    5-state models, numerically unusable from n = 8 on stiff spectra.
+    """
+    A = jnp.asarray(A)
+    if not jnp.issubdtype(A.dtype, jnp.floating):
+        A = A.astype(jnp.result_type(float))
+    if method == "faddeev-leverrier":
+        return _faddeev_leverrier(A)
+    if method != "hessenberg":
+        raise ValueError(f"characteristic_polynomial: unknown method {method!r}")
+    return _charpoly_batched(A)
+
+
+@jax.jit
+def _charpoly_batched(A):
+    fun = _charpoly
+    for _ in range(A.ndim - 2):
+        fun = jax.vmap(fun)
+    return fun(A)
+
+
+def polynomial_roots(coeffs: jax.Array, method: Method = "lapack") -> jax.Array:
+    """Roots of a real polynomial (highest power first, leading coefficient non-zero), in the
+    order of :func:`roots`, batched over leading axes.
+
+    The eigenvalues of the companion matrix with :func:`roots` and its ``method``
+    (``"closed"`` for degree <= 4); differentiable through the companion matrix.
+    """
+    coeffs = jnp.asarray(coeffs)
+    if not jnp.issubdtype(coeffs.dtype, jnp.floating):
+        coeffs = coeffs.astype(jnp.result_type(float))
+    c = coeffs / coeffs[..., :1]
+    n = c.shape[-1] - 1
+    top = -c[..., 1:]
+    sub = jnp.broadcast_to(jnp.eye(n - 1, n, dtype=c.dtype), c.shape[:-1] + (n - 1, n))
+    comp = jnp.concatenate([top[..., None, :], sub], axis=-2)
+    return roots(comp, method=method)
+
+
+def damp(lam: jax.Array):
+    """``(wn, zeta, poles)`` like ``control.damp`` (without printing)."""
+    return natural_frequency(lam), damping_ratio(lam), lam
+
+
+def damp_table(lam, *, names=None, time_unit: str = "s", validity: int | None = None) -> str:
+    """A ``damp``-style table: eigenvalue, damping, frequency, period, time to half/double.
+
+    ``names``: a mode name per root (a last column). ``validity``: the point's reason code
+    (:mod:`jaxheli.validity`) where it is known; a non-zero code adds a last line naming the
+    reasons, so the table is never read as valid."""
+    lam = np.asarray(lam)
+    wn, z = np.asarray(natural_frequency(lam)), np.asarray(damping_ratio(lam))
+    per = np.asarray(period(lam))
+    th, td = np.asarray(time_to_half(lam)), np.asarray(time_to_double(lam))
+    head = (
+        f"{'eigenvalue':>26} {'damping':>9} {'wn (rad/' + time_unit + ')':>13} "
+        f"{'period':>9} {'t_half':>8} {'t_double':>8}"
+    )
+    if names is not None:
+        head += "  mode"
+    lines = [head]
+    for i, ev in enumerate(lam):
+        sign = "+" if ev.imag >= 0 else "-"
+        txt = f"{ev.real:>12.5g} {sign} {abs(ev.imag):<10.5g}j {z[i]:>9.4f} {wn[i]:>13.5g} "
+        txt += " ".join(f"{v:>9.3g}" if np.isfinite(v) else f"{'-':>9}" for v in (per[i],))
+        txt += " " + " ".join(
+            f"{v:>8.3g}" if np.isfinite(v) else f"{'-':>8}" for v in (th[i], td[i])
+        )
+        if names is not None:
+            txt += f"  {names[i]}"
+        lines.append(txt)
+    if validity:
+        from jaxheli.validity import reason_names
+
+        lines.append(
+            f"WARNING: invalid point ({', '.join(reason_names(validity))}): these roots are "
+            "outside the model's validity"
+        )
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# Small helpers
+# ---------------------------------------------------------------------------------------------
+
+
+# ---------------------------------------------------------------------------------------------
+# Pure-XLA building blocks (one matrix; batched by vmap)
+# ---------------------------------------------------------------------------------------------
+
+
+# ---------------------------------------------------------------------------------------------
+# The "closed" backend (n <= 4): straight-line scalar code
+# ---------------------------------------------------------------------------------------------
+
+
+# ---------------------------------------------------------------------------------------------
+# Eigenvalues with the regularised first-order derivative
+# ---------------------------------------------------------------------------------------------

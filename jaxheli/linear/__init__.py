@@ -1,0 +1,113 @@
+"""The linearisation: trim, stability and control derivatives (automatic differentiation of
+the force model), and the longitudinal, lateral and coupled state-space models (Bramwell ch. 5,
+MODEL.md 2-3, 6)."""
+
+from jaxheli.linear._coupled import COUPLED_INPUTS as COUPLED_INPUTS
+from jaxheli.linear._coupled import COUPLED_STATES as COUPLED_STATES
+from jaxheli.linear._coupled import CoupledModel as CoupledModel
+from jaxheli.linear._coupled import FlappingModel as FlappingModel
+from jaxheli.linear._coupled import coupled as coupled
+from jaxheli.linear._coupled import coupled_matrices as coupled_matrices
+from jaxheli.linear._coupled import coupled_with_flapping as coupled_with_flapping
+from jaxheli.linear._coupled import flapping_matrices as flapping_matrices
+from jaxheli.linear._coupled import residualise as residualise
+from jaxheli.linear._derivatives import BODY_STATES as BODY_STATES
+from jaxheli.linear._derivatives import CONTROLS as CONTROLS
+from jaxheli.linear._derivatives import LATERAL_NAMES as LATERAL_NAMES
+from jaxheli.linear._derivatives import LATERAL_UNITS as LATERAL_UNITS
+from jaxheli.linear._derivatives import LONGITUDINAL_NAMES as LONGITUDINAL_NAMES
+from jaxheli.linear._derivatives import LONGITUDINAL_UNITS as LONGITUDINAL_UNITS
+from jaxheli.linear._derivatives import BodyDerivatives as BodyDerivatives
+from jaxheli.linear._derivatives import BramwellScales as BramwellScales
+from jaxheli.linear._derivatives import LateralDerivatives as LateralDerivatives
+from jaxheli.linear._derivatives import LateralNondimensional as LateralNondimensional
+from jaxheli.linear._derivatives import LongitudinalDerivatives as LongitudinalDerivatives
+from jaxheli.linear._derivatives import NondimensionalDerivatives as NondimensionalDerivatives
+from jaxheli.linear._derivatives import body_derivatives as body_derivatives
+from jaxheli.linear._derivatives import bramwell_scales as bramwell_scales
+from jaxheli.linear._derivatives import derivatives as derivatives
+from jaxheli.linear._derivatives import downwash_lag as downwash_lag
+from jaxheli.linear._derivatives import lateral_derivatives as lateral_derivatives
+from jaxheli.linear._derivatives import lateral_nondimensional as lateral_nondimensional
+from jaxheli.linear._derivatives import nondimensional as nondimensional
+from jaxheli.linear._statespace import LATERAL_INPUTS as LATERAL_INPUTS
+from jaxheli.linear._statespace import (
+    LATERAL_NONDIMENSIONAL_STATES as LATERAL_NONDIMENSIONAL_STATES,
+)
+from jaxheli.linear._statespace import LATERAL_STATES as LATERAL_STATES
+from jaxheli.linear._statespace import LONGITUDINAL_INPUTS as LONGITUDINAL_INPUTS
+from jaxheli.linear._statespace import LONGITUDINAL_STATES as LONGITUDINAL_STATES
+from jaxheli.linear._statespace import NONDIMENSIONAL_STATES as NONDIMENSIONAL_STATES
+from jaxheli.linear._statespace import STATE_UNITS as STATE_UNITS
+from jaxheli.linear._statespace import LateralModel as LateralModel
+from jaxheli.linear._statespace import LinearModel as LinearModel
+from jaxheli.linear._statespace import hover_cubic as hover_cubic
+from jaxheli.linear._statespace import lateral as lateral
+from jaxheli.linear._statespace import lateral_matrices as lateral_matrices
+from jaxheli.linear._statespace import (
+    lateral_nondimensional_matrices as lateral_nondimensional_matrices,
+)
+from jaxheli.linear._statespace import longitudinal as longitudinal
+from jaxheli.linear._statespace import longitudinal_matrices as longitudinal_matrices
+from jaxheli.linear._statespace import nondimensional_matrices as nondimensional_matrices
+from jaxheli.linear._statespace import units_of as units_of
+from jaxheli.linear._trim import TRIM_ITERATIONS as TRIM_ITERATIONS
+from jaxheli.linear._trim import TRIM_TOLERANCE as TRIM_TOLERANCE
+from jaxheli.linear._trim import TRIM_TOLERANCE_F32 as TRIM_TOLERANCE_F32
+from jaxheli.linear._trim import Trim as Trim
+from jaxheli.linear._trim import trim as trim
+from jaxheli.linear._trim import trim_tolerance as trim_tolerance
+
+__all__ = [
+    "BODY_STATES",
+    "BodyDerivatives",
+    "BramwellScales",
+    "CONTROLS",
+    "COUPLED_INPUTS",
+    "COUPLED_STATES",
+    "CoupledModel",
+    "FlappingModel",
+    "LATERAL_INPUTS",
+    "LATERAL_NAMES",
+    "LATERAL_NONDIMENSIONAL_STATES",
+    "LATERAL_STATES",
+    "LATERAL_UNITS",
+    "LONGITUDINAL_INPUTS",
+    "LONGITUDINAL_NAMES",
+    "LONGITUDINAL_STATES",
+    "LONGITUDINAL_UNITS",
+    "LateralDerivatives",
+    "LateralModel",
+    "LateralNondimensional",
+    "LinearModel",
+    "LongitudinalDerivatives",
+    "NONDIMENSIONAL_STATES",
+    "NondimensionalDerivatives",
+    "STATE_UNITS",
+    "TRIM_ITERATIONS",
+    "TRIM_TOLERANCE",
+    "TRIM_TOLERANCE_F32",
+    "Trim",
+    "body_derivatives",
+    "bramwell_scales",
+    "coupled",
+    "coupled_matrices",
+    "coupled_with_flapping",
+    "derivatives",
+    "downwash_lag",
+    "flapping_matrices",
+    "hover_cubic",
+    "lateral",
+    "lateral_derivatives",
+    "lateral_matrices",
+    "lateral_nondimensional",
+    "lateral_nondimensional_matrices",
+    "longitudinal",
+    "longitudinal_matrices",
+    "nondimensional",
+    "nondimensional_matrices",
+    "residualise",
+    "trim",
+    "trim_tolerance",
+    "units_of",
+]

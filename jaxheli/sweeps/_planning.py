@@ -1,0 +1,72 @@
+"""Planning a sweep's chunks: the memory a point needs in flight and the chunk size that fits
+the budget."""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import numpy as np
+
+#: Default memory budget of a sweep (bytes): results plus the chunks in flight.
+DEFAULT_MEMORY_BUDGET = 1 << 30
+
+
+#: Guess of the XLA temporaries per point before a program has been measured (bytes). Measured
+#: for the longitudinal pipeline (trim, derivatives, two sets of roots): about 6.3 kB.
+TEMP_BYTES_PER_POINT = 16 * 1024
+
+
+#: Smallest chunk the budget rule picks (points), so that small sweeps share one compilation.
+MIN_CHUNK = 256
+
+
+#: Largest chunk per device on a CPU (points). Measured (2-core CPU, longitudinal roots of
+#: generic_hingeless, chunk sizes timed alternately in one process, best of 2-3 sweeps):
+#: 2 x 10^5 points at 206k / 208k / 204k / 147k points/s with chunks of 4096 / 8192 / 16384 /
+#: 65536; 4 x 10^5 points at 230k / 224k / 205k with 8192 / 16384 / 32768. Larger chunks'
+#: temporaries outgrow the caches. GPUs want large batches: no cap there.
+CPU_MAX_CHUNK = 8192
+
+
+#: Chunks in flight at once: the next chunk is dispatched before the last one is copied back.
+PIPELINE_DEPTH = 2
+
+
+# ------------------------------------------------------------------------------- chunking
+def _nbytes_per_point(tree) -> int:
+    return int(sum(np.dtype(x.dtype).itemsize * math.prod(x.shape) for x in jax.tree.leaves(tree)))
+
+
+def chunk_bytes_per_point(in_bytes: int, out_bytes: int, temp_bytes: int, n_params: int = 1) -> int:
+    """Bytes one point of a chunk needs while in flight: device inputs, outputs and XLA
+    temporaries of :data:`PIPELINE_DEPTH` chunks (the next chunk is dispatched before the last
+    is copied back), the host copy of its inputs, and the host's transient index and
+    per-parameter arrays (8 bytes each: 2 + 3 per swept parameter)."""
+    device = PIPELINE_DEPTH * (temp_bytes + in_bytes + out_bytes)
+    return int(device + in_bytes + 8 * (2 + 3 * n_params))
+
+
+def choose_chunk_size(
+    n_points: int,
+    per_point_bytes: int,
+    budget_bytes: int,
+    n_devices: int = 1,
+    max_per_device: int | None = None,
+) -> int:
+    """The chunk size for ``n_points`` points of ``per_point_bytes`` each within
+    ``budget_bytes``: ``n_devices`` times a power of two, at most the budget allows, at most
+    what ``n_points`` needs (but at least :data:`MIN_CHUNK` when the budget allows), at most
+    ``max_per_device`` per device (:data:`CPU_MAX_CHUNK` on CPUs) when given."""
+    per_dev_fit = budget_bytes // max(per_point_bytes * n_devices, 1)
+    if per_dev_fit < 1:
+        raise ValueError(
+            f"sweep: memory budget {budget_bytes:,} bytes is too small for one point on each of "
+            f"{n_devices} device(s) ({per_point_bytes:,} bytes per point)"
+        )
+    if max_per_device is not None:
+        per_dev_fit = min(per_dev_fit, max(int(max_per_device), 1))
+    fit = 1 << (int(per_dev_fit).bit_length() - 1)  # power of two <= per_dev_fit
+    need = max(math.ceil(n_points / n_devices), math.ceil(MIN_CHUNK / n_devices), 1)
+    need = 1 << (need - 1).bit_length()  # power of two >= need
+    return n_devices * min(fit, need)

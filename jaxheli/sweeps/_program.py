@@ -1,0 +1,110 @@
+"""The compiled program of a sweep: one ``jit(vmap)`` (``shard_map`` over devices) per
+function, helicopter structure, chunk size and devices, kept in a bounded cache."""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+
+import jax
+import numpy as np
+from jax.sharding import Mesh
+from jax.sharding import PartitionSpec as P
+
+from jaxheli.validity import point_code
+
+# ------------------------------------------------------------------------------- compilation
+_CACHE: OrderedDict = OrderedDict()
+
+
+_CACHE_SIZE = 16
+
+
+#: Measured temporaries per point (bytes) of each function, by function.
+_MEASURED: dict = {}
+
+
+def _mesh(devices) -> Mesh:
+    devs = list(jax.devices() if devices is None else devices)
+    if not devs:
+        raise ValueError("sweep: no devices")
+    return Mesh(np.array(devs), ("batch",))
+
+
+def _program(fn, treedef, mesh: Mesh, columns: tuple[int, ...] | None = None):
+    """``jit`` of: for each row of ``vals`` (``(C, K)``), the base leaves (``(L + 1,)``, the
+    last a spare slot) with entries ``idx`` (``(K,)``) replaced by the row, rebuilt into
+    ``(heli, flight)`` and passed to ``fn``; split over ``mesh`` along the rows. Returns
+    ``(outputs, reason codes)`` (:func:`jaxheli.validity.point_code`, int32 per row).
+
+    ``columns`` (static leaf indices: the unpadded start of the ``idx`` of every call)
+    specialises the program to one set of swept leaves: then only those leaves vary along the
+    batch, the others stay scalars, so what depends on them alone is computed once per chunk,
+    not once per point.
+    """
+    n_leaves = treedef.num_leaves
+
+    def point(base, row, idx):
+        if columns is None:
+            leaves = list(base.at[idx].set(row)[:n_leaves])
+        else:
+            leaves = [base[i] for i in range(n_leaves)]
+            for j, i in enumerate(columns):
+                leaves[i] = row[j]
+        heli, flight = jax.tree.unflatten(treedef, leaves)
+        out = fn(heli, flight)
+        return out, point_code(heli, flight, out)
+
+    def chunk(base, vals, idx):
+        return jax.vmap(point, in_axes=(None, 0, None))(base, vals, idx)
+
+    if mesh.size > 1:
+        chunk = jax.shard_map(
+            chunk,
+            mesh=mesh,
+            in_specs=(P(), P("batch"), P()),
+            out_specs=P("batch"),
+            check_vma=False,
+        )
+    return jax.jit(chunk)
+
+
+def _compile(fn, treedef, mesh: Mesh, args, columns: tuple[int, ...] | None = None):
+    key = (
+        fn,
+        treedef,
+        columns,
+        tuple(d.id for d in mesh.devices.flat),
+        tuple((np.shape(x), np.dtype(x.dtype).str) for x in args),
+    )
+    hit = _CACHE.get(key)
+    if hit is not None:
+        _CACHE.move_to_end(key)
+        return hit, 0.0
+    t0 = time.perf_counter()
+    compiled = _program(fn, treedef, mesh, columns).lower(*args).compile()
+    seconds = time.perf_counter() - t0
+    _CACHE[key] = compiled
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return compiled, seconds
+
+
+def _memory_stats(compiled) -> dict | None:
+    try:
+        ma = compiled.memory_analysis()
+    except Exception:  # noqa: BLE001 - not every backend reports it
+        return None
+    if ma is None:
+        return None
+    return {
+        "temp": int(ma.temp_size_in_bytes),
+        "argument": int(ma.argument_size_in_bytes),
+        "output": int(ma.output_size_in_bytes),
+    }
+
+
+def clear_cache() -> None:
+    """Forget the compiled sweep programs and the measured memory per point."""
+    _CACHE.clear()
+    _MEASURED.clear()
