@@ -26,6 +26,7 @@ from jaxheli import presets as presets
 from jaxheli import pytree as pytree
 from jaxheli import sweeps as sweeps
 from jaxheli import validity as validity
+from jaxheli._compile import enable_compilation_cache as enable_compilation_cache
 from jaxheli.eig import characteristic_polynomial as characteristic_polynomial
 from jaxheli.eig import damp as damp
 from jaxheli.eig import damp_table as damp_table
@@ -120,6 +121,7 @@ __all__ = [
     "damping_ratio",
     "derivatives",
     "eig",
+    "enable_compilation_cache",
     "get_param",
     "hover_cubic",
     "hover_flap_modes",

@@ -33,6 +33,7 @@ from jaxheli.cli._common import (
     InputError,
     Interrupted,
     Parser,
+    add_cache_option,
     add_flight_options,
     add_helicopter_argument,
     add_model_option,
@@ -50,6 +51,7 @@ from jaxheli.cli._common import (
     parse_speeds,
     parse_values,
     show_warning,
+    use_compilation_cache,
 )
 
 __all__ = [
@@ -63,6 +65,7 @@ __all__ = [
     "InputError",
     "Interrupted",
     "Parser",
+    "add_cache_option",
     "add_flight_options",
     "add_helicopter_argument",
     "add_model_option",
@@ -117,6 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
     for parser in [p, *sub.choices.values()]:
         parser.epilog = EXIT_STATUS_HELP
         parser.formatter_class = HelpFormatter
+    for parser in {id(q): q for q in sub.choices.values()}.values():  # aliases share a parser
+        add_cache_option(parser)
     return p
 
 
@@ -127,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        use_compilation_cache(args.no_cache)
         return args.func(args)
     except InputError as exc:
         print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)

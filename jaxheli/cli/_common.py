@@ -314,6 +314,37 @@ def enable_x64() -> None:
     jax.config.update("jax_enable_x64", True)
 
 
+CACHE_HELP = (
+    "do not keep compiled programs on disk (by default they are kept in $JAXHELI_CACHE_DIR, "
+    "else ~/.cache/jaxheli, so a later run skips XLA's compilation; JAXHELI_CACHE=off "
+    "turns it off for every command)"
+)
+
+
+def add_cache_option(parser: argparse.ArgumentParser) -> None:
+    """``--no-cache``, on every command."""
+    parser.add_argument("--no-cache", action="store_true", help=CACHE_HELP)
+
+
+def use_compilation_cache(no_cache: bool) -> None:
+    """Turn on JAX's persistent compilation cache for this command (jaxheli's default
+    directory), unless ``--no-cache``, ``JAXHELI_CACHE=off`` or the user's own JAX setting
+    (``JAX_COMPILATION_CACHE_DIR``) says otherwise; announce each new compilation on stderr."""
+    import jax
+
+    from jaxheli import _compile
+
+    _compile.announce_compilations(True)
+    if no_cache or os.environ.get("JAXHELI_CACHE", "").strip().lower() in ("0", "off", "no"):
+        return
+    if jax.config.jax_compilation_cache_dir:  # the user's (or a test's) own choice stands
+        return
+    try:
+        _compile.enable_compilation_cache()
+    except OSError as exc:
+        print(f"{PROG}: warning: no compilation cache ({one_line(exc)})", file=sys.stderr)
+
+
 def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """A warning (a plausibility warning on loading a helicopter, say) as one line on
     stderr, not a source location."""

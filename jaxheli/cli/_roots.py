@@ -34,10 +34,9 @@ def _analyse_fn(kind: str = "longitudinal"):
     """``jit`` of (model, roots of A, validity code) for the model ``kind``, built once per
     process."""
     if kind not in _ANALYSE:
-        import jax
-
         import jaxheli
         from jaxheli import validity
+        from jaxheli._compile import self_compiling
 
         build = {
             "longitudinal": jaxheli.longitudinal,
@@ -52,7 +51,7 @@ def _analyse_fn(kind: str = "longitudinal"):
                    "thrust": model.trim.thrust}  # fmt: skip
             return model, lam, validity.point_code(heli, flight, out)
 
-        _ANALYSE[kind] = jax.jit(analyse)
+        _ANALYSE[kind] = self_compiling(analyse, label=f"the {kind} model")
     return _ANALYSE[kind]
 
 

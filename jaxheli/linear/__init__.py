@@ -2,6 +2,7 @@
 the force model), and the longitudinal, lateral and coupled state-space models (Bramwell ch. 5,
 MODEL.md 2-3, 6)."""
 
+from jaxheli._compile import self_compiling
 from jaxheli.linear._coupled import COUPLED_INPUTS as COUPLED_INPUTS
 from jaxheli.linear._coupled import COUPLED_STATES as COUPLED_STATES
 from jaxheli.linear._coupled import CoupledModel as CoupledModel
@@ -57,6 +58,20 @@ from jaxheli.linear._trim import TRIM_TOLERANCE_F32 as TRIM_TOLERANCE_F32
 from jaxheli.linear._trim import Trim as Trim
 from jaxheli.linear._trim import trim as trim
 from jaxheli.linear._trim import trim_tolerance as trim_tolerance
+
+# Called eagerly, the public entry points run one cached jitted program per model structure
+# (jaxheli._compile); op-by-op dispatch of the trim's Newton iterations would take seconds a
+# call. Inside the user's own jit/vmap/grad they are the plain functions.
+trim = self_compiling(trim, static_argnames=("lateral",))
+derivatives = self_compiling(derivatives)
+lateral_derivatives = self_compiling(lateral_derivatives)
+body_derivatives = self_compiling(body_derivatives)
+longitudinal = self_compiling(longitudinal)
+lateral = self_compiling(lateral, static_argnames=("heading",))
+coupled = self_compiling(coupled, static_argnames=("heading", "flapping"))
+coupled_with_flapping = self_compiling(
+    coupled_with_flapping, static_argnames=("heading", "hub_acceleration")
+)
 
 __all__ = [
     "BODY_STATES",

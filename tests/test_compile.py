@@ -1,0 +1,138 @@
+"""Self-compiling public functions (one program per model structure) and the on-disk cache."""
+
+import os
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxheli
+from jaxheli import _compile, pytree
+from jaxheli.cli import _common
+
+FLIGHT = jaxheli.Flight(speed=40.0)
+
+
+@pytest.fixture(scope="module")
+def heli():
+    return jaxheli.presets.load("generic_hingeless")
+
+
+def test_same_structure_shares_one_program(heli):
+    lon = jaxheli.longitudinal
+    lon(heli, FLIGHT)
+    before = lon.jitted._cache_size()
+    other = jaxheli.with_params(heli, {"rotor.hub_stiffness": 1.7e5, "mass.mass": 4000.0})
+    other = pytree.replace(other, name="my_own_toml")
+    a = lon(other, jaxheli.Flight(speed=55.0, density=1.1))
+    assert lon.jitted._cache_size() == before
+    assert np.all(np.isfinite(np.asarray(a.A)))
+    # ... and the numbers are the other helicopter's, not a cached result
+    assert not np.allclose(a.A, lon(heli, jaxheli.Flight(speed=55.0, density=1.1)).A)
+
+
+def test_a_static_difference_is_another_program(heli):
+    lat = jaxheli.lateral
+    lat(heli, FLIGHT)
+    before = lat.jitted._cache_size()
+    m4 = lat(heli, FLIGHT, heading=False)
+    assert lat.jitted._cache_size() == before + 1
+    assert m4.A.shape == (4, 4)
+
+
+def test_eager_call_equals_the_jitted_plain_function(heli):
+    eager = jaxheli.longitudinal(heli, FLIGHT)
+    jitted = jax.jit(jaxheli.longitudinal.plain)(heli, FLIGHT)
+    np.testing.assert_array_equal(eager.A, jitted.A)
+    np.testing.assert_array_equal(eager.B, jitted.B)
+    t = jaxheli.trim(heli, FLIGHT, lateral=False)
+    plain = jax.jit(jaxheli.trim.plain, static_argnames="lateral")
+    np.testing.assert_array_equal(t.controls, plain(heli, FLIGHT, lateral=False).controls)
+
+
+def test_composes_with_vmap_jit_and_grad(heli):
+    speeds = jnp.array([20.0, 40.0])
+    batched = jax.vmap(lambda v: jaxheli.longitudinal(heli, jaxheli.Flight(speed=v)).A)(speeds)
+    np.testing.assert_allclose(batched[1], jaxheli.longitudinal(heli, FLIGHT).A, rtol=1e-12)
+
+    def mq(k):
+        h = jaxheli.with_params(heli, {"rotor.hub_stiffness": k})
+        return jaxheli.longitudinal(h, FLIGHT).A[2, 2]
+
+    k0 = float(heli.rotor.hub_stiffness)
+    g = jax.grad(mq)(k0)
+    h = 1e-4 * k0
+    fd = (mq(k0 + h) - mq(k0 - h)) / (2 * h)
+    np.testing.assert_allclose(g, fd, rtol=1e-6)
+    np.testing.assert_allclose(jax.jit(mq)(k0), mq(k0), rtol=1e-13)
+    assert float(g) < 0.0  # a stiffer hub damps pitch more
+
+
+def test_enable_compilation_cache_writes_entries(tmp_path):
+    previous = jax.config.jax_compilation_cache_dir
+    threshold = jax.config.jax_persistent_cache_min_compile_time_secs
+    try:
+        folder = jaxheli.enable_compilation_cache(tmp_path / "cache")
+        assert folder == tmp_path / "cache" and folder.is_dir()
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        jax.jit(lambda x: jnp.sin(x) * 3.25 + jnp.cos(2.0 * x))(jnp.arange(7.0)).block_until_ready()
+        assert any(folder.iterdir())
+    finally:
+        jaxheli.enable_compilation_cache(previous)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", threshold)
+
+
+def test_default_cache_dir_follows_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("JAXHELI_CACHE_DIR", str(tmp_path / "x"))
+    assert _compile.default_cache_dir() == tmp_path / "x"
+    monkeypatch.delenv("JAXHELI_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert _compile.default_cache_dir() == tmp_path / "jaxheli"
+
+
+@pytest.mark.parametrize(
+    ("no_cache", "env", "jax_dir", "enabled"),
+    [(False, "", "", True), (True, "", "", False), (False, "off", "", False),
+     (False, "", "/somewhere/else", False)],
+)  # fmt: skip
+def test_cli_cache_switch(monkeypatch, no_cache, env, jax_dir, enabled):
+    calls = []
+    monkeypatch.setattr(_compile, "enable_compilation_cache", lambda: calls.append(1))
+    monkeypatch.setattr(_compile, "_ANNOUNCE", False)
+    monkeypatch.setenv("JAXHELI_CACHE", env)
+    previous = jax.config.jax_compilation_cache_dir
+    jax.config.update("jax_compilation_cache_dir", jax_dir)
+    try:
+        _common.use_compilation_cache(no_cache)
+    finally:
+        jax.config.update("jax_compilation_cache_dir", previous)
+    assert bool(calls) == enabled
+
+
+def test_cli_run_fills_the_cache_and_no_cache_writes_nothing(tmp_path):
+    env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_COMPILATION")}
+    cmd = [sys.executable, "-m", "jaxheli", "roots", "generic_hingeless", "--speed", "40",
+           "--summary"]  # fmt: skip
+    off = subprocess.run(
+        [*cmd, "--no-cache"], env={**env, "JAXHELI_CACHE_DIR": str(tmp_path / "off")},
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert off.returncode == 0, off.stderr
+    assert not (tmp_path / "off").exists()
+    on = subprocess.run(cmd, env={**env, "JAXHELI_CACHE_DIR": str(tmp_path / "on")},
+                        capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert on.returncode == 0, on.stderr
+    assert "compiling the longitudinal model" in on.stderr
+    assert any((tmp_path / "on").iterdir())
+    assert on.stdout == off.stdout
+    # a damaged entry is recompiled, never a crash or another answer
+    for entry in (tmp_path / "on").rglob("*"):
+        if entry.is_file():
+            entry.write_bytes(b"not an executable")
+    again = subprocess.run(cmd, env={**env, "JAXHELI_CACHE_DIR": str(tmp_path / "on")},
+                           capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert again.returncode == 0, again.stderr
+    assert again.stdout == off.stdout
