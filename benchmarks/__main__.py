@@ -2,6 +2,8 @@
 
 Parts, each writing its own JSON under ``benchmarks/results/`` and a table on stdout:
 
+* ``latency`` (:mod:`benchmarks.latency`): time to first answer of what a user types, each in
+  a fresh process, cold and warm;
 * ``baselines`` (:mod:`benchmarks.baselines`): the library against a NumPy per-point loop and
   vectorised NumPy (same physics), gradients against finite differences, scaling with the
   batch size to 10^6 points, memory, compile times, work per point against the measured peak;
@@ -34,7 +36,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
-PARTS = ("baselines", "pipeline", "optim", "roots", "sweep")
+PARTS = ("latency", "baselines", "pipeline", "optim", "roots", "sweep")
 
 
 def _loadavg():
@@ -85,6 +87,12 @@ def _run_part(name: str, quick: bool, full: bool, big: bool, out_dir: Path) -> d
         from benchmarks import roots
 
         return roots.main(quick=quick or not full, out=out)
+    if name == "latency":
+        from benchmarks import latency
+
+        argv = ["--out", str(out)] + (["--quick"] if quick else [])
+        latency.main(argv)
+        return json.loads(out.read_text())
     if name == "sweep":
         from benchmarks import sweep
 

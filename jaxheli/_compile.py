@@ -16,12 +16,23 @@ and inside the user's ``jit`` it is traced once per structure however often it i
 A helicopter's ``name`` is static metadata that no result depends on; it is blanked before the
 call so that two helicopters that differ only in name (a user TOML of the same layout as a
 preset) share a program.
+
+**Across processes.** :func:`enable_compilation_cache` turns on JAX's persistent cache (XLA's
+compiled code on disk) and, beside it, keeps each self-compiling function's *lowered* program
+(``jax.export``, one file per structure): JAX's cache still traces and lowers the Python code
+on every run, which for the trim and derivative programs is seconds, while a stored program is
+read back in milliseconds. A stored program is keyed by everything it depends on: the function,
+its static arguments, the structure and dtypes of its arguments, the JAX version, the backend,
+the float64 flag and a hash of jaxheli's own source files, so an edited or upgraded jaxheli never
+reads an old program. An entry that cannot be read is rebuilt with a one-line note on stderr.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
+import pickle
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -42,6 +53,10 @@ __all__ = [
 
 # Every self-compiling function, by its qualified name (what compilation_count reads).
 _REGISTRY: dict[str, Any] = {}
+_ANNOUNCE = False
+# Folder of the stored lowered programs; None until enable_compilation_cache.
+_PROGRAMS: Path | None = None
+_FORMAT = 1  # of a stored program's file
 
 
 def _unnamed(value: Any) -> Any:
@@ -53,19 +68,117 @@ def _unnamed(value: Any) -> Any:
     return value
 
 
-def _structure(args: tuple, kwargs: dict) -> tuple:
-    leaves, treedef = jax.tree_util.tree_flatten((args, kwargs))
-    avals = tuple((np.shape(x), np.result_type(x).str, isinstance(x, float)) for x in leaves)
-    return treedef, avals
-
-
-_ANNOUNCE = False
+def _aval(x: Any) -> tuple:
+    return np.shape(x), np.result_type(x).str
 
 
 def announce_compilations(on: bool) -> None:
     """Say on stderr when a self-compiling function compiles a new program (the CLI's choice)."""
     global _ANNOUNCE
     _ANNOUNCE = bool(on)
+
+
+@functools.cache
+def _source_hash() -> str:
+    # The stored programs are lowered from this source: any edit makes them another key.
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _note(text: str) -> None:
+    print(f"jaxheli: note: {text}", file=sys.stderr)
+
+
+class _Stored:
+    """Lowered programs of one self-compiling function, kept on disk and in memory."""
+
+    def __init__(self, fn: Callable, name: str, label: str):
+        self.fn, self.name, self.label = fn, name, label
+        self.loaded: dict[str, Callable | None] = {}  # key -> runner (None: not exportable)
+
+    def key(self, static: dict, in_tree, leaves: list) -> str:
+        parts = (
+            _FORMAT, self.name, sorted(static.items()), pickle.dumps(in_tree),
+            [_aval(x) for x in leaves], jax.__version__, jax.default_backend(),
+            bool(jax.config.jax_enable_x64), _source_hash(),
+        )  # fmt: skip
+        return hashlib.sha256(repr(parts).encode()).hexdigest()[:32]
+
+    def run(self, static: dict, args: tuple, kwargs: dict) -> tuple[bool, Any]:
+        """``(True, result)`` from the stored program, ``(False, None)`` where there is none
+        to use (the caller runs the jitted function)."""
+        folder = _PROGRAMS
+        if folder is None:
+            return False, None
+        leaves, in_tree = jax.tree_util.tree_flatten((args, kwargs))
+        key = self.key(static, in_tree, leaves)
+        if key not in self.loaded:
+            self.loaded[key] = self._load(folder / f"{key}.jaxexport") or self._export(
+                folder / f"{key}.jaxexport", static, in_tree, leaves
+            )
+        runner = self.loaded[key]
+        if runner is None:
+            return False, None
+        return True, runner(leaves)
+
+    def _load(self, path: Path) -> Callable | None:
+        if not path.exists():
+            return None
+        try:
+            doc = pickle.loads(path.read_bytes())
+            if doc.get("format") != _FORMAT or doc.get("jax") != jax.__version__:
+                raise ValueError("written by another version")
+            exported = jax.export.deserialize(bytearray(doc["exported"]))
+            out_tree = doc["out_tree"]
+        except Exception as exc:  # noqa: BLE001 - any damage means: rebuild it
+            _note(f"stored program {path.name} unreadable ({type(exc).__name__}): rebuilt")
+            path.unlink(missing_ok=True)
+            return None
+        return _runner(exported, out_tree)
+
+    def _export(self, path: Path, static: dict, in_tree, leaves: list) -> Callable | None:
+        fn, out_tree = self.fn, []
+
+        def flat(*xs):
+            a, kw = jax.tree_util.tree_unflatten(in_tree, xs)
+            out_leaves, tree = jax.tree_util.tree_flatten(fn(*a, **kw, **static))
+            out_tree.append(tree)
+            return out_leaves
+
+        if _ANNOUNCE:
+            print(f"jaxheli: compiling {self.label} for this structure, once...", file=sys.stderr)
+        try:
+            specs = [jax.ShapeDtypeStruct(*_aval(x)) for x in leaves]
+            exported = jax.export.export(jax.jit(flat))(*specs)
+            blob = bytes(exported.serialize())
+        except Exception:  # noqa: BLE001 - not exportable (or no flatbuffers): plain jit instead
+            return None
+        doc = {"format": _FORMAT, "jax": jax.__version__, "exported": blob,
+               "out_tree": out_tree[0]}  # fmt: skip
+        try:
+            from jaxheli.io import atomic_write_bytes
+
+            atomic_write_bytes(path, pickle.dumps(doc))
+        except OSError as exc:
+            _note(f"could not store a compiled program in {path.parent} ({exc.strerror or exc})")
+        return _runner(exported, out_tree[0])
+
+
+def _runner(exported, out_tree) -> Callable:
+    call = jax.jit(exported.call)
+
+    def run(leaves):
+        return jax.tree_util.tree_unflatten(out_tree, call(*leaves))
+
+    return run
+
+
+def _has_tracer(tree: Any) -> bool:
+    return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(tree))
 
 
 def self_compiling[F: Callable[..., Any]](
@@ -80,18 +193,29 @@ def self_compiling[F: Callable[..., Any]](
       label: what the compilation note calls the program (default ``fn``'s name).
 
     Returns:
-      A function with ``fn``'s signature, docstring and results; ``.plain`` is ``fn`` itself.
+      A function with ``fn``'s signature, docstring and results; ``.plain`` is ``fn`` itself,
+      ``.jitted`` the ``jax.jit`` of it.
     """
     jitted = jax.jit(fn, static_argnames=static_argnames)
+    name = f"{fn.__module__}.{fn.__qualname__}"
     label = label or fn.__name__
+    stored = _Stored(fn, name, label)
     seen: set = set()
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         args = tuple(_unnamed(a) for a in args)
         kwargs = {k: _unnamed(v) for k, v in kwargs.items()}
-        if _ANNOUNCE:
-            key = _structure(args, kwargs)
+        traced = _has_tracer((args, kwargs))
+        if _PROGRAMS is not None and not traced:
+            static = {k: kwargs.pop(k) for k in static_argnames if k in kwargs}
+            done, out = stored.run(static, args, kwargs)
+            if done:
+                return out
+            kwargs.update(static)
+        if _ANNOUNCE and not traced:
+            leaves, tree = jax.tree_util.tree_flatten((args, kwargs))
+            key = (tree, tuple(_aval(x) for x in leaves))
             if key not in seen:
                 seen.add(key)
                 print(f"jaxheli: compiling {label} for this structure, once...", file=sys.stderr)
@@ -99,13 +223,13 @@ def self_compiling[F: Callable[..., Any]](
 
     wrapper.jitted = jitted  # type: ignore[attr-defined]
     wrapper.plain = fn  # type: ignore[attr-defined]
-    _REGISTRY[f"{fn.__module__}.{fn.__qualname__}"] = jitted
+    _REGISTRY[name] = jitted
     return wrapper  # type: ignore[return-value]
 
 
 def compilation_count() -> int:
-    """Programs compiled so far by every self-compiling function of jaxheli (one per structure,
-    static arguments and input shapes)."""
+    """Programs compiled so far by the jitted form of every self-compiling function of jaxheli
+    (one per structure, static arguments and input shapes)."""
     return sum(j._cache_size() for j in _REGISTRY.values())
 
 
@@ -120,13 +244,15 @@ def default_cache_dir() -> Path:
 
 
 def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path:
-    """Keep XLA's compiled programs on disk (JAX's persistent compilation cache), so a later
-    process with the same programs skips XLA's compilation.
+    """Keep compiled programs on disk, so that a later process with the same programs skips
+    tracing, lowering and XLA's compilation.
 
-    jaxheli never turns this on by itself on import; the ``jaxheli`` command does (``--no-cache``
-    or ``JAXHELI_CACHE=off`` to turn it off). JAX keys every entry by its own version, the
-    backend, the compiler flags and the program, so entries of another version are never used;
-    an entry that cannot be read is recompiled (JAX warns and goes on).
+    Two stores in one folder: JAX's persistent compilation cache (XLA's compiled code; JAX keys
+    every entry by its version, the backend, the compiler flags and the program) and, in
+    ``programs/``, the lowered programs of jaxheli's self-compiling functions (keyed also by a
+    hash of jaxheli's source, so an edited jaxheli never reads an old one). jaxheli never turns
+    this on by itself on import; the ``jaxheli`` command does (``--no-cache`` or
+    ``JAXHELI_CACHE=off`` turns it off).
 
     Args:
       path: the cache directory (created if missing); default :func:`default_cache_dir`.
@@ -137,8 +263,9 @@ def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path:
     Raises:
       OSError: the directory cannot be created.
     """
+    global _PROGRAMS
     folder = Path(path).expanduser() if path is not None else default_cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "programs").mkdir(parents=True, exist_ok=True)
     from jax.experimental.compilation_cache import compilation_cache
 
     if jax.config.jax_compilation_cache_dir != str(folder):
@@ -146,4 +273,11 @@ def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path:
     jax.config.update("jax_compilation_cache_dir", str(folder))
     # Programs that compile in under a second are cheaper to rebuild than to read back.
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    _PROGRAMS = folder / "programs"
     return folder
+
+
+def disable_program_store() -> None:
+    """Stop reading and writing stored lowered programs (JAX's own cache is left as it is)."""
+    global _PROGRAMS
+    _PROGRAMS = None

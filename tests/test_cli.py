@@ -77,7 +77,8 @@ def test_presets_lists_every_preset_with_description(capsys):
 def test_roots_on_a_preset_prints_three_speed_blocks(capsys):
     rc, out, err = run(capsys, "roots", "bo105", "--speed", "0:40:20")
     assert rc == 0, err
-    assert err == ""
+    # nothing on stderr but the note that a program is compiled (once per structure)
+    assert all(line.startswith("jaxheli: compiling ") for line in err.splitlines()), err
     heads = blocks(out)
     assert len(heads) == 3
     rotor = jaxheli.presets.load("bo105").rotor
@@ -145,10 +146,10 @@ def test_roots_from_toml_path_matches_preset(capsys, bo105_toml):
 
 def test_roots_compiles_once_for_many_speeds(capsys):
     run(capsys, "roots", "bo105", "--speed", "10", "--summary")
-    size = cli_roots._analyse_fn()._cache_size()
+    size = cli_roots._analyse_fn().jitted._cache_size()
     rc, out, _ = run(capsys, "roots", "bo105", "--speed", "5:35:10", "--summary")
     assert rc == 0 and len(out.strip().splitlines()) == 2 + 4
-    assert cli_roots._analyse_fn()._cache_size() == size
+    assert cli_roots._analyse_fn().jitted._cache_size() == size
 
 
 def test_density_and_climb_angle_are_used(capsys):

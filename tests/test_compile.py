@@ -82,6 +82,7 @@ def test_enable_compilation_cache_writes_entries(tmp_path):
         assert any(folder.iterdir())
     finally:
         jaxheli.enable_compilation_cache(previous)
+        _compile.disable_program_store()
         jax.config.update("jax_persistent_cache_min_compile_time_secs", threshold)
 
 
@@ -128,11 +129,64 @@ def test_cli_run_fills_the_cache_and_no_cache_writes_nothing(tmp_path):
     assert "compiling the longitudinal model" in on.stderr
     assert any((tmp_path / "on").iterdir())
     assert on.stdout == off.stdout
-    # a damaged entry is recompiled, never a crash or another answer
-    for entry in (tmp_path / "on").rglob("*"):
-        if entry.is_file():
-            entry.write_bytes(b"not an executable")
-    again = subprocess.run(cmd, env={**env, "JAXHELI_CACHE_DIR": str(tmp_path / "on")},
-                           capture_output=True, text=True, timeout=600)  # fmt: skip
-    assert again.returncode == 0, again.stderr
-    assert again.stdout == off.stdout
+    assert any((tmp_path / "on" / "programs").glob("*.jaxexport"))
+
+
+def _bodies_run():
+    # A cheap self-compiling function whose body records every trace of it.
+    runs = []
+
+    def kinetic_energy_like(heli, flight):
+        runs.append(1)
+        return 0.5 * heli.mass.mass * flight.speed**2 + heli.rotor.radius
+
+    return runs, kinetic_energy_like
+
+
+@pytest.fixture
+def program_store(tmp_path):
+    previous = jax.config.jax_compilation_cache_dir
+    threshold = jax.config.jax_persistent_cache_min_compile_time_secs
+    folder = jaxheli.enable_compilation_cache(tmp_path / "store")
+    try:
+        yield folder / "programs"
+    finally:
+        jaxheli.enable_compilation_cache(previous)
+        _compile.disable_program_store()
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", threshold)
+
+
+def test_a_stored_program_is_read_back_without_tracing(program_store, heli):
+    runs, body = _bodies_run()
+    first = _compile.self_compiling(body)(heli, FLIGHT)
+    assert len(runs) == 1 and len(list(program_store.glob("*.jaxexport"))) == 1
+    # a new wrapper of the same function is what a new process holds: it reads, not traces
+    other = jaxheli.with_params(heli, {"mass.mass": 3000.0})
+    again = _compile.self_compiling(body)(other, jaxheli.Flight(speed=20.0))
+    assert len(runs) == 1
+    np.testing.assert_allclose(float(again), 0.5 * 3000.0 * 20.0**2 + float(heli.rotor.radius),
+                               rtol=1e-15)  # fmt: skip
+    np.testing.assert_allclose(float(first), 0.5 * float(heli.mass.mass) * 40.0**2
+                               + float(heli.rotor.radius), rtol=1e-15)  # fmt: skip
+
+
+@pytest.mark.parametrize("damage", ["garbage", "other_version"])
+def test_a_damaged_or_foreign_stored_program_is_rebuilt(program_store, heli, capsys, damage):
+    import pickle
+
+    runs, body = _bodies_run()
+    _compile.self_compiling(body)(heli, FLIGHT)
+    (path,) = program_store.glob("*.jaxexport")
+    if damage == "garbage":
+        path.write_bytes(b"not a program")
+    else:
+        doc = pickle.loads(path.read_bytes())
+        path.write_bytes(pickle.dumps({**doc, "jax": "0.0.1"}))
+    capsys.readouterr()
+    out = _compile.self_compiling(body)(heli, FLIGHT)
+    err = capsys.readouterr().err
+    assert "unreadable" in err and "rebuilt" in err and err.count("\n") == 1
+    assert len(runs) == 2  # traced again
+    expected = 0.5 * float(heli.mass.mass) * 40.0**2 + float(heli.rotor.radius)
+    np.testing.assert_allclose(float(out), expected, rtol=1e-15)
+    assert pickle.loads(path.read_bytes())["jax"] == jax.__version__  # stored anew

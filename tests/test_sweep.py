@@ -472,3 +472,19 @@ def test_longitudinal_sweep_matches_the_model_point_by_point(longitudinal_grid):
         for lam in res["roots"][idx]:
             assert np.min(np.abs(lam_A - lam)) <= 1e-9 * np.max(np.abs(lam_A)), (idx, lam)
         assert np.all(np.diff(res["roots"][idx].real) <= 0.0)
+
+
+def test_sweeps_of_other_sizes_share_one_padded_program_bit_for_bit():
+    from jaxheli.sweeps import _program
+
+    seven, nine = np.linspace(0.0, 60.0, 7), np.linspace(5.0, 45.0, 9)
+    a = S.sweep(toy, HELI, speeds=seven)
+    programs = len(_program._CACHE)
+    b = S.sweep(toy, HELI, speeds=nine)
+    assert len(_program._CACHE) == programs  # 7 and 9 points: one bucket, one program
+    assert a.info["padded_points"] > 0 and b.info["chunk_size"] == a.info["chunk_size"]
+    direct = jax.jit(jax.vmap(lambda v: toy(HELI, jaxheli.Flight(speed=v))))
+    for res, speeds in ((a, seven), (b, nine)):
+        exact = direct(jnp.asarray(speeds))  # unpadded, its own program
+        np.testing.assert_array_equal(res["roots"], exact["roots"])
+        np.testing.assert_array_equal(res["volume_ratio"], exact["volume_ratio"])

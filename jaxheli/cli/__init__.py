@@ -127,9 +127,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line on ``argv`` (default ``sys.argv[1:]``); return the exit status."""
+    from jaxheli import _compile
+
     enable_x64()
     warnings.showwarning = show_warning
     parser = build_parser()
+    announcing = _compile._ANNOUNCE
     try:
         args = parser.parse_args(argv)
         use_compilation_cache(args.no_cache)
@@ -146,3 +149,5 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head`: stop quietly
         sys.stderr.close()
         return EXIT_OK
+    finally:
+        _compile.announce_compilations(announcing)  # a library call after a command is silent
