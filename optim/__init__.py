@@ -24,13 +24,13 @@ lateral or coupled one (:mod:`optim.models`).
 from optim.design import GAIN_PRESETS, Design, DesignSpace, Gains, Param, stack
 from optim.goals import DEFAULT_CONTROL_LIMITS, Goal
 from optim.models import ModelKind, ModelPoint, get_model, model_names, register_model
+from optim.settings import Checkpointing, Solver, SolverConfig, Stopping
 from optim.solver import (
     CheckpointError,
     CheckpointWarning,
     Evaluation,
     Progress,
     Result,
-    SolverConfig,
     batch_evaluator,
     evaluate,
     load_checkpoint,
@@ -42,6 +42,7 @@ from optim.solver import (
 
 __all__ = [
     "CheckpointError",
+    "Checkpointing",
     "CheckpointWarning",
     "DEFAULT_CONTROL_LIMITS",
     "GAIN_PRESETS",
@@ -55,7 +56,9 @@ __all__ = [
     "Param",
     "Progress",
     "Result",
+    "Solver",
     "SolverConfig",
+    "Stopping",
     "batch_evaluator",
     "evaluate",
     "get_model",

@@ -38,7 +38,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxheli.model import Helicopter, get_param, with_params
-from optim.models import get_model
+from jaxheli.pytree import leaf, part, static
+from optim.models import STATE_UNITS, gain_unit, get_model
 
 #: Fraction of a bounded interval kept clear at each end when a start is mapped to raw space.
 _EDGE = 1e-6
@@ -132,6 +133,34 @@ _DERIVED_RANGES = {
     "tailplane.volume_ratio": {"ge": 0.0, "unit": "-"},
     "rotor.lambda_beta": {"ge": 1.0, "lt": 3.0, "unit": "-"},
 }
+
+
+def _param_meta(path: str) -> dict | None:
+    """The range and unit metadata of a parameter path (``None`` for an unknown path)."""
+    from jaxheli.model import PART_TYPES
+
+    if path in _DERIVED_RANGES:
+        return _DERIVED_RANGES[path]
+    sec, _, key = path.partition(".")
+    typ = PART_TYPES.get(sec)
+    if typ is None or key not in typ._data_fields:
+        return None
+    return dict(next(f.metadata for f in dataclasses.fields(typ) if f.name == key))
+
+
+def param_unit(path: str) -> str:
+    """The SI unit of a design parameter by dotted path (``N m/rad`` for
+    ``rotor.hub_stiffness``, ``-`` for a dimensionless one or an unknown path).
+
+    Args:
+        path: the parameter's dotted path.
+
+    Returns:
+        The unit as text.
+    """
+    meta = _param_meta(path)
+    unit = (meta or {}).get("unit") or "-"
+    return unit
 
 
 def check_param_bounds(p: Param) -> None:
@@ -318,6 +347,19 @@ class DesignSpace:
     @property
     def n_gains(self) -> int:
         return len(self.gain_index)
+
+    @property
+    def param_units(self) -> tuple[str, ...]:
+        """SI unit of each parameter (``-`` for a dimensionless one), as :attr:`param_names`."""
+        return tuple(param_unit(p.path) for p in self.params)
+
+    @property
+    def gain_units(self) -> tuple[str, ...]:
+        """Unit of each free gain (``rad/rad``, ``rad/(rad/s)``...), as :attr:`gain_names`."""
+        kind = self.kind
+        return tuple(
+            gain_unit("rad", STATE_UNITS.get(kind.states[j], "-")) for _, j in self.gain_index
+        )
 
     @property
     def scheduled(self) -> bool:
@@ -532,35 +574,20 @@ class DesignSpace:
         )
 
 
-@jax.tree_util.register_pytree_node_class
+@part("design")
 class Design:
     """A point (or a batch of points) of a :class:`DesignSpace`, in raw unconstrained form.
 
     ``params``: raw parameters (P,) (batched: (S, P)); ``gains``: raw free gains
     (n_sched, G) with ``n_sched`` 1 or the number of speeds (batched: (S, n_sched, G)).
-    A pytree whose leaves are the two arrays and whose metadata is the space, so optax
-    optimisers, ``jax.grad`` and ``jax.vmap`` apply directly.
+    A pytree (:func:`jaxheli.pytree.part`) whose leaves are the two arrays and whose static
+    metadata is the space, so optax optimisers, ``jax.grad`` and ``jax.vmap`` apply directly.
+    Built as ``Design(space, params, gains)``; raw values must be finite.
     """
 
-    __slots__ = ("space", "params", "gains")
-
-    def __init__(self, space: DesignSpace, params, gains):
-        self.space = space
-        self.params = params
-        self.gains = gains
-
-    def tree_flatten(self):
-        return (self.params, self.gains), self.space
-
-    @classmethod
-    def tree_unflatten(cls, space, children):
-        return cls(space, *children)
-
-    def __repr__(self) -> str:
-        return (
-            f"Design(params={self.space.param_names}, gains={self.space.gain_names}, "
-            f"shape={tuple(np.shape(self.params))}/{tuple(np.shape(self.gains))})"
-        )
+    space: DesignSpace = static("the design space the raw values belong to")
+    params: jax.Array = leaf("-", "raw (unconstrained) parameter values")
+    gains: jax.Array = leaf("-", "raw (unconstrained) free gains")
 
     @property
     def batch_size(self) -> int | None:
@@ -583,8 +610,28 @@ class Design:
         return self.space.describe(self)
 
 
+_keyword_init = Design.__init__
+
+
+def _positional_init(self, space: DesignSpace, params, gains) -> None:
+    _keyword_init(self, space=space, params=params, gains=gains)
+
+
+Design.__init__ = _positional_init
+
+
 def stack(designs: Sequence[Design]) -> Design:
-    """A batch from single designs of one space."""
+    """A batch from single designs of one space.
+
+    Args:
+        designs: single designs, all of one :class:`DesignSpace`.
+
+    Returns:
+        The batch (a :class:`Design` whose arrays have a leading axis).
+
+    Raises:
+        ValueError: for designs of different spaces.
+    """
     space = designs[0].space
     if any(d.space != space for d in designs):
         raise ValueError("designs of different spaces cannot be stacked")

@@ -54,9 +54,8 @@ from jaxheli.eig import characteristic_polynomial, damping_ratio, natural_freque
 from jaxheli.model import KNOT, Flight
 from jaxheli.objectives import (
     coefficient_distance,
-    damping_penalty,
     frequency_penalty,
-    real_part_penalty,
+    region_penalty,
     smooth_abs,
     soft_hinge,
 )
@@ -93,24 +92,40 @@ def oscillatory_weight(lam):
     return lam.imag**2 / (lam.imag**2 + 1e-4)
 
 
-def region_penalty(lam, structure: GoalStructure, data) -> jax.Array:
-    """The goal's root-region penalty at one speed (scaled terms, see the module notes)."""
+def goal_region_penalty(lam: jax.Array, structure: GoalStructure, data: dict) -> jax.Array:
+    """The goal's root-region penalty at one speed: each term of
+    :func:`jaxheli.objectives.region_penalty` on its own, at its own temperature and divided by
+    its scale (see the module notes), the frequency band over oscillatory roots only.
+
+    The terms are separate calls because the library's function gives every term one
+    temperature (and one weight set), while the goal scales each term by its own unit.
+
+    Args:
+        lam: the closed-loop roots (n,) (1/s).
+        structure: the goal's :class:`GoalStructure` (which bounds are on).
+        data: the goal's :meth:`Goal.data` (thresholds, scales, softness).
+
+    Returns:
+        The penalty (scalar, dimensionless).
+    """
     t = data["softness"]
     zeta_on, sigma_on, lo_on, hi_on = structure.region
     total = jnp.zeros((), dtype=lam.real.dtype)
     if zeta_on:
         zs = data["zeta_scale"]
-        total = total + damping_penalty(lam, data["zeta_min"], t * zs) / zs
+        total = total + region_penalty(lam, zeta_min=data["zeta_min"], zeta_temperature=t * zs) / zs
     if sigma_on:
         ss = data["sigma_scale"]
-        total = total + real_part_penalty(lam, data["sigma_min"], t * ss) / ss
+        total = total + region_penalty(lam, sigma_min=data["sigma_min"], temperature=t * ss) / ss
     gate = oscillatory_weight(lam)
     if lo_on:
         sc = 0.1 * data["omega_min"]
-        total = total + frequency_penalty(lam, data["omega_min"], None, t * sc, gate) / sc
+        lo = region_penalty(lam, omega_min=data["omega_min"], temperature=t * sc, weights=gate)
+        total = total + lo / sc
     if hi_on:
         sc = 0.1 * data["omega_max"]
-        total = total + frequency_penalty(lam, None, data["omega_max"], t * sc, gate) / sc
+        hi = region_penalty(lam, omega_max=data["omega_max"], temperature=t * sc, weights=gate)
+        total = total + hi / sc
     return total
 
 
@@ -443,7 +458,7 @@ def point_report(point: ModelPoint, K, structure: GoalStructure, data, target_ro
     wn = natural_frequency(lam)
     w = data["softness"]
     zeta_on, sigma_on, lo_on, hi_on = structure.region
-    penalty = data["region_weight"] * region_penalty(lam, structure, data)
+    penalty = data["region_weight"] * goal_region_penalty(lam, structure, data)
     # control margins: fraction of authority left beyond the required margin
     controls = jnp.where(ok, point.controls, 0.0)
     cm = 1.0 - smooth_abs(controls, CONTROL_EPS) / data["control_limits"] - data["control_margin"]

@@ -85,6 +85,38 @@ class ModelKind:
         )
 
 
+#: SI unit of each state name the registered models use (inputs are control angles, rad).
+STATE_UNITS: dict[str, str] = {
+    "u": "m/s",
+    "v": "m/s",
+    "w": "m/s",
+    "p": "rad/s",
+    "q": "rad/s",
+    "r": "rad/s",
+    "theta": "rad",
+    "phi": "rad",
+    "psi": "rad",
+}
+
+
+def gain_unit(input_unit: str, state_unit: str) -> str:
+    """The unit of a gain from a state to an input, e.g. ``rad/rad``, ``rad/(m/s)``,
+    ``rad/(rad/s)`` (which is ``s``).
+
+    Args:
+        input_unit: the input's unit (``rad``).
+        state_unit: the state's unit (``m/s``, ``rad``, ``rad/s``; ``-`` for none).
+
+    Returns:
+        The unit as text.
+    """
+    if state_unit in ("-", ""):
+        return input_unit
+    if "/" in state_unit:
+        return f"{input_unit}/({state_unit})"
+    return f"{input_unit}/{state_unit}"
+
+
 _MODELS: dict[str, ModelKind] = {}
 _ALIASES: dict[str, str] = {}
 

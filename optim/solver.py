@@ -14,7 +14,8 @@ How it runs
   at the current design, the optax update, the per-start bookkeeping (best design so far,
   stopping tests) and a report of the roots and margins at the current design. It is compiled
   once per (design space, goal structure, optimiser, number of starts, number of speeds) and
-  cached for the process, so the goal's numbers (thresholds, weights, step budget,
+  kept in a bounded cache (the least recently used of more than a few programs is
+  dropped), so the goal's numbers (thresholds, weights, step budget,
   tolerances) change without recompiling. Evaluations before and after the run reuse it.
 * Starts stop on their own: when the least objective of a window of ``patience`` steps
   does not beat the previous window's by ``ftol (1 + |f|)``, when the gradient's norm (raw
@@ -53,6 +54,7 @@ import optax
 
 from jaxheli.io import atomic_write_bytes, atomic_write_text
 from jaxheli.model import KNOT, Helicopter, with_params
+from jaxheli.validity import point_code, reason_names
 from optim.design import Design, DesignSpace
 from optim.goals import (
     Goal,
@@ -63,9 +65,15 @@ from optim.goals import (
     point_report,
 )
 from optim.models import ModelKind, ModelPoint, get_model
+from optim.settings import Checkpointing, Solver, SolverConfig, Stopping, resolve
 
 #: Stop reasons per start (``Result.starts[i]["status"]``).
 STATUS = {0: "running", 1: "ftol", 2: "gtol", 3: "budget", 4: "not finite"}
+
+#: Compiled functions kept per kind (model functions, steps, evaluators): least recently used
+#: first out, so that a long session over many design spaces or goal structures does not hold
+#: every compiled program it ever made.
+_CACHE_SIZE = 16
 
 CHECKPOINT_NAME = "checkpoint.npz"
 CHECKPOINT_VERSION = 1
@@ -84,60 +92,8 @@ class CheckpointWarning(UserWarning):
     resume from, so the run starts afresh (and writes one)."""
 
 
-@dataclasses.dataclass(frozen=True)
-class SolverConfig:
-    """Static solver settings (a change recompiles the step).
-
-    ``optimizer``: ``"adam"`` (gradient clipping to global norm ``clip``, then
-    ``optax.scale_by_adam``, then the step ``-learning_rate * lr_final ** (step / steps)``;
-    the learning rate is traced, so changing it does not recompile) or ``"lbfgs"``
-    (``optax.lbfgs`` with its zoom line search, ``memory`` pairs, at most
-    ``linesearch_steps`` trials). ``jacobian``: ``"forward"`` or
-    ``"reverse"`` differentiation through the model.
-
-    ``xla_optimization_level``: XLA's backend optimisation level for the compiled step
-    (``None``: XLA's default). The step is one large program that XLA compiles once and
-    runs a few hundred times, so compilation dominates a run: on a 2-core CPU level 0
-    ran the ``lon`` benchmark's 600-step problem in 26.3 s against 31.7-35.3 s at XLA's
-    default (compilation 20 s against 27-31 s) with the same result, its compiled steps about
-    2x slower. Raise it (``None``) for runs of thousands of steps.
-    """
-
-    optimizer: str = "adam"
-    clip: float = 10.0
-    memory: int = 10
-    linesearch_steps: int = 20
-    jacobian: str = "forward"
-    xla_optimization_level: int | None = 0
-
-    def __post_init__(self):
-        if self.optimizer not in ("adam", "lbfgs"):
-            raise ValueError(f"optimizer must be 'adam' or 'lbfgs', got {self.optimizer!r}")
-        if self.jacobian not in ("forward", "reverse"):
-            raise ValueError(f"jacobian must be 'forward' or 'reverse', got {self.jacobian!r}")
-        level = self.xla_optimization_level
-        if level is not None and (type(level) is not int or level not in (0, 1, 2, 3)):
-            raise ValueError(f"xla_optimization_level must be None or 0..3, got {level!r}")
-
-    def compiler_options(self) -> dict | None:
-        """The step's XLA compiler options (for ``jax.jit(..., compiler_options=...)``)."""
-        if self.xla_optimization_level is None:
-            return None
-        return {"xla_backend_optimization_level": self.xla_optimization_level}
-
-    def make(self) -> optax.GradientTransformation:
-        if self.optimizer == "adam":
-            return optax.chain(optax.clip_by_global_norm(self.clip), optax.scale_by_adam())
-        return optax.lbfgs(
-            memory_size=self.memory,
-            linesearch=optax.scale_by_zoom_linesearch(
-                max_linesearch_steps=self.linesearch_steps, initial_guess_strategy="one"
-            ),
-        )
-
-
 # --------------------------------------------------------------------------- model points
-@functools.cache
+@functools.lru_cache(maxsize=_CACHE_SIZE)
 def _points_fn(kind_name: str, paths: tuple[str, ...], jacobian: str) -> Callable:
     """``f(values (P,), heli, flights) -> ModelPoint`` batched over the flights' speeds.
 
@@ -234,7 +190,7 @@ def model_points(
     return f(space.param_values(design), heli, flights)
 
 
-@functools.cache
+@functools.lru_cache(maxsize=_CACHE_SIZE)
 def _hoisted_points_fn(kind_name: str) -> Callable:
     kind = get_model(kind_name)
     return jax.jit(jax.vmap(kind.point, in_axes=(None, 0)))
@@ -325,7 +281,7 @@ class StepOut(NamedTuple):
     nonfinite: jax.Array
 
 
-@functools.cache
+@functools.lru_cache(maxsize=_CACHE_SIZE)
 def _compiled(space: DesignSpace, structure: GoalStructure, config: SolverConfig, hoisted: bool):
     """``(init, step)`` jitted and vmapped over starts; cached per static structure."""
     objective = make_objective(space, structure, config.jacobian)
@@ -348,11 +304,13 @@ def _compiled(space: DesignSpace, structure: GoalStructure, config: SolverConfig
         gnorm = optax.tree.norm(grad)
         finite = jnp.isfinite(value) & jnp.isfinite(gnorm)
         safe_grad = jax.tree_util.tree_map(lambda g: jnp.where(finite, g, 0.0), grad)
-        if config.optimizer == "adam":
+        if config.scaled_by_learning_rate:
             updates, opt_state = opt.update(safe_grad, state.opt_state, state.design)
             frac = state.step.astype(float) / jnp.maximum(ctl["max_steps"], 1).astype(float)
             lr = ctl["learning_rate"] * ctl["lr_final"] ** frac
             updates = jax.tree_util.tree_map(lambda u: -lr * u, updates)
+        elif not config.extra_args:
+            updates, opt_state = opt.update(safe_grad, state.opt_state, state.design)
         else:
             updates, opt_state = opt.update(
                 safe_grad,
@@ -428,7 +386,8 @@ class Evaluation:
     ``roots`` (n_speeds, n) complex 1/s; ``zeta``, ``omega`` (n_speeds, n);
     ``controls`` (n_speeds, c) trimmed controls (rad) named by ``control_names``;
     margins per speed (positive = met); ``feasible``, ``in_model`` ... (n_speeds,) bool;
-    ``objective`` the total objective of the design.
+    ``objective`` the total objective of the design; ``validity`` (n_speeds,) the library's
+    validity codes (:mod:`jaxheli.validity`, 0 = valid; ``None`` where not computed).
     """
 
     speeds_kt: np.ndarray
@@ -454,6 +413,7 @@ class Evaluation:
     objective: float
     costs: float
     user: float
+    validity: np.ndarray | None = None
 
     @classmethod
     def from_aux(cls, aux: Aux, value, goal: Goal, names) -> Evaluation:
@@ -477,11 +437,29 @@ class Evaluation:
         """Whether any root breaks the quasi-static flapping bandwidth bound."""
         return bool(not np.all(self.in_model))
 
+    def validity_text(self, i: int) -> str:
+        """Speed ``i``'s validity: ``"valid"``, the reason names of :mod:`jaxheli.validity`
+        joined by ``"+"``, or ``"?"`` where it was not computed."""
+        if self.validity is None:
+            return "?"
+        return "+".join(reason_names(int(self.validity[i]))) or "valid"
+
+    @property
+    def all_valid(self) -> bool:
+        """Whether every speed is valid by :mod:`jaxheli.validity` (False if not computed)."""
+        return self.validity is not None and not np.any(np.asarray(self.validity))
+
     def table(self) -> str:
-        """A per-speed table: roots, margins and checks."""
+        """A per-speed table: checks, margins, validity and roots.
+
+        Returns:
+            The table as text, one line per speed after a header; a speed that is invalid by
+            :mod:`jaxheli.validity` is flagged ``INV`` (when no other flag applies) and its
+            reasons named in the ``validity`` column.
+        """
         lines = [
             f"{'kt':>6} {'feas':>5} {'zeta_m':>8} {'sigma_m':>8} {'bw_m':>7} "
-            f"{'ctrl_m':>7}  roots (1/s)"
+            f"{'ctrl_m':>7} {'validity':>10}  roots (1/s)"
         ]
         for i, kt in enumerate(self.speeds_kt):
             flag = "yes" if self.feasible[i] else "NO"
@@ -489,11 +467,13 @@ class Evaluation:
                 flag = "TRIM"
             elif not self.in_model[i]:
                 flag = "OUT"
+            elif self.validity is not None and self.validity[i] != 0:
+                flag = "INV"
             roots = ", ".join(_fmt_roots(self.roots[i]))
             lines.append(
                 f"{kt:>6.1f} {flag:>5} {_fmt(self.zeta_margin[i]):>8} "
                 f"{_fmt(self.sigma_margin[i]):>8} {_fmt(self.bandwidth_margin[i]):>7} "
-                f"{_fmt(np.min(self.control_margins[i])):>7}  {roots}"
+                f"{_fmt(np.min(self.control_margins[i])):>7} {self.validity_text(i):>10}  {roots}"
             )
         return "\n".join(lines)
 
@@ -509,6 +489,8 @@ class Evaluation:
                 out[f.name] = v if not isinstance(v, tuple) else list(v)
         out["all_feasible"] = self.all_feasible
         out["outside_model"] = self.outside_model
+        if self.validity is not None:
+            out["validity_reasons"] = [reason_names(int(c)) for c in self.validity]
         return out
 
 
@@ -625,22 +607,25 @@ class Result:
         }
 
     def summary(self) -> str:
-        """Human-readable before/after report."""
+        """Human-readable before/after report.
+
+        Returns:
+            The objective before and after, the design with the unit of every value, the
+            per-speed tables (:meth:`Evaluation.table`, with each speed's validity), the
+            verdict and any warnings (speeds invalid by :mod:`jaxheli.validity`, roots outside
+            the quasi-static flapping model, failed trims, non-finite steps).
+        """
+        space = self.space
+        units = dict(zip(space.param_names, space.param_units, strict=True))
+        gain_units = dict(zip(space.gain_names, space.gain_units, strict=True))
+        values = ", ".join(f"{k} = {v:.6g} {units[k]}" for k, v in self.values.items())
+        gains = ", ".join(f"{k} = {_fmt_gain(v)} {gain_units[k]}" for k, v in self.gains.items())
+        design = "; ".join(part for part in (values, "gains: " + gains if gains else "") if part)
         lines = [
             f"objective {self.before.objective:.6g} -> {self.after.objective:.6g} "
             f"(best of {len(self.starts)} start(s): #{self.best_start}, {self.steps} steps, "
             f"{self.wall_time_s:.1f} s)",
-            "design: "
-            + "; ".join(
-                part
-                for part in (
-                    ", ".join(f"{k} = {v:.6g}" for k, v in self.values.items()),
-                    "gains: " + ", ".join(f"{k} = {_fmt_gain(v)}" for k, v in self.gains.items())
-                    if self.gains
-                    else "",
-                )
-                if part
-            ),
+            "design: " + (design or "(nothing varied)"),
             "",
             "before:",
             self.before.table(),
@@ -651,7 +636,8 @@ class Result:
             "margins: zeta_m = min zeta - zeta_min, sigma_m = -max Re - sigma_min (1/s), "
             "bw_m = flapping bound - max |lambda| (rad/s), ctrl_m = least control authority "
             "beyond the required margin; feas: yes / NO / TRIM (trim failed) / OUT (outside "
-            "the quasi-static flapping model)",
+            "the quasi-static flapping model) / INV (invalid by jaxheli.validity, reasons in "
+            "the validity column)",
         ]
         if self.feasible:
             lines.append("result: FEASIBLE at every speed")
@@ -662,6 +648,15 @@ class Result:
                 if not ok
             ]
             lines.append(f"result: INFEASIBLE at {len(bad)} speed(s): {', '.join(bad)} kt")
+        if self.after.validity is not None and not self.after.all_valid:
+            bad = [
+                f"{kt:g} kt ({self.after.validity_text(i)})"
+                for i, kt in enumerate(self.after.speeds_kt)
+                if self.after.validity[i] != 0
+            ]
+            lines.append(
+                f"WARNING: {len(bad)} speed(s) invalid by jaxheli.validity: {', '.join(bad)}"
+            )
         if self.outside_model:
             lines.append(
                 "WARNING: closed-loop roots beyond the quasi-static flapping bandwidth: the "
@@ -697,7 +692,7 @@ class Result:
             "K": np.asarray(self.K).tolist(),
             "space": self.space.to_dict(),
             "goal": self.goal.to_dict(),
-            "solver": dict(dataclasses.asdict(self.config), **self.settings),
+            "solver": dict(self.config.to_dict(), **self.settings),
             "seed": self.seed,
             "best_start": self.best_start,
             "starts": self.starts,
@@ -753,16 +748,26 @@ def _fingerprint(
     heli: Helicopter,
     space: DesignSpace,
     goal: Goal,
-    config: SolverConfig,
+    solver: Solver,
     n_starts: int,
     seed: int,
-    ctl: dict,
+    stopping: Stopping,
 ) -> str:
+    """What a resumed run must share with the run that wrote its checkpoint (a given optax
+    transformation counts by kind only: its functions have no stable description)."""
+    ctl = {
+        "steps": solver.steps,
+        "ftol": stopping.ftol,
+        "gtol": stopping.gtol,
+        "patience": stopping.patience,
+        "learning_rate": solver.learning_rate,
+        "lr_final": solver.lr_final,
+    }
     data = {
         "helicopter": heli.to_dict(),
         "space": space.to_dict(),
         "goal": goal.to_dict(),
-        "solver": dataclasses.asdict(config),
+        "solver": solver.static().to_dict(),
         "starts": n_starts,
         "seed": seed,
         "ctl": {k: float(v) for k, v in ctl.items()},
@@ -794,17 +799,8 @@ _ALWAYS_USED = ("best_design", "best_value")
 
 
 def _leaf_name(path) -> str:
-    """A state leaf's key path as text (``.best_design.gains``, ``.opt_state[1].mu.params``).
-
-    :class:`~optim.design.Design` is the state's only node without named children; its two
-    leaves are ``(params, gains)``."""
-    out = ""
-    for k in path:
-        if isinstance(k, jax.tree_util.FlattenedIndexKey) and k.key in (0, 1):
-            out += (".params", ".gains")[k.key]
-        else:
-            out += jax.tree_util.keystr((k,))
-    return out
+    """A state leaf's key path as text (``.best_design.gains``, ``.opt_state[1].mu.params``)."""
+    return jax.tree_util.keystr(tuple(path))
 
 
 def _one_line(exc: BaseException) -> str:
@@ -924,75 +920,29 @@ def _as_initial(heli, design, goal, starts: int, seed: int, gain_spread: float) 
     return design
 
 
-def _solver_config(config: SolverConfig | None, **given) -> SolverConfig:
-    """``config``, or one built from the keyword arguments given (``None``: not given, the
-    field's default). A keyword that is also a field of a given ``config`` must agree with
-    it: a conflict raises a ``ValueError`` naming both."""
-    given = {k: v for k, v in given.items() if v is not None}
-    if config is None:
-        return SolverConfig(**given)
-    clash = [
-        f"{k}={v!r} against config.{k}={getattr(config, k)!r}"
-        for k, v in given.items()
-        if v != getattr(config, k)
-    ]
-    if clash:
-        raise ValueError(
-            f"place_roots: {'; '.join(clash)}: give each setting once (in config= or as a "
-            "keyword argument)"
-        )
-    return config
+class _Problem(NamedTuple):
+    """What one run optimises: the helicopter, the initial designs (one per start) and the
+    goal split into its static structure and traced data."""
+
+    heli: Helicopter
+    goal: Goal
+    kind: ModelKind
+    initial: Design
+    structure: GoalStructure
+    data: dict
+    flights: Any
+    points: ModelPoint | None  # the model at every speed when the design does not change it
+
+    @property
+    def space(self) -> DesignSpace:
+        return self.initial.space
+
+    @property
+    def n_starts(self) -> int:
+        return int(self.initial.batch_size)
 
 
-def place_roots(
-    heli: Helicopter,
-    design: DesignSpace | Design,
-    goal: Goal,
-    *,
-    optimizer: str | None = None,
-    learning_rate: float = 0.05,
-    lr_final: float = 1.0,
-    steps: int = 300,
-    ftol: float = 1e-6,
-    gtol: float = 1e-8,
-    patience: int = 50,
-    starts: int = 1,
-    seed: int = 0,
-    gain_spread: float = 0.1,
-    jacobian: str | None = None,
-    checkpoint: str | Path | None = None,
-    checkpoint_every: int = 50,
-    resume: bool = False,
-    progress: Callable[[Progress], None] | None = None,
-    check_every: int = 10,
-    config: SolverConfig | None = None,
-) -> Result:
-    """Optimise ``design`` so that ``heli``'s closed-loop roots meet ``goal`` at every speed.
-
-    ``design``: a :class:`DesignSpace` (start at ``heli``'s values, zero gains), one
-    :class:`Design`, or a batch of designs (one start each). With one initial design,
-    ``starts - 1`` random starts are added (:meth:`DesignSpace.starts`, ``seed``,
-    ``gain_spread``); all starts run together in one ``vmap``.
-    ``optimizer``: ``"adam"`` (default; ``learning_rate`` in raw units per step, decaying
-    exponentially to ``lr_final`` times itself at the step budget) or ``"lbfgs"``;
-    ``jacobian``: ``"forward"`` (default) or ``"reverse"`` differentiation through the model.
-    ``config``: a :class:`SolverConfig` for every static solver setting; ``optimizer`` and
-    ``jacobian`` are its fields too, so giving either with ``config`` raises a ``ValueError``
-    unless it equals the config's (one setting, one place).
-    Stopping: ``steps`` budget per start, ``ftol``/``patience`` (the least objective of each
-    window of ``patience`` steps must beat the previous window's by ``ftol (1 + |f|)``),
-    ``gtol`` (gradient norm, raw variables).
-    ``checkpoint``: a folder; every ``checkpoint_every`` steps the state and history are
-    written there atomically, and with ``resume=True`` a run continues from the checkpoint
-    found there (its settings must be the same) and ends as an uninterrupted run would.
-    ``progress(Progress)`` is called every ``check_every`` steps.
-
-    Returns a :class:`Result`: the best design over the starts (feasible first, then the
-    lowest objective), the optimised helicopter, evaluations before and after, history and
-    timings.
-    """
-    t_start = time.perf_counter()
-    config = _solver_config(config, optimizer=optimizer, jacobian=jacobian)
+def _problem(heli, design, goal, starts: int, seed: int, gain_spread: float) -> _Problem:
     kind = get_model(goal.model)
     initial = _as_initial(heli, design, goal, starts, seed, gain_spread)
     space = initial.space
@@ -1001,161 +951,254 @@ def place_roots(
     missing = sorted(set(goal.costs) - set(space.param_names))
     if missing:
         raise ValueError(f"goal costs for parameter(s) {missing} that the design does not vary")
-    n_starts = int(initial.batch_size)
-    structure = goal.structure()
-    data = goal.data()
     flights = goal.flights()
-    hoisted = space.n_params == 0
-    points = _hoisted_points_fn(kind.name)(heli, flights) if hoisted else None
-    if steps < 1:
-        raise ValueError(f"steps must be at least 1, got {steps}")
-    ctl = {
-        "max_steps": jnp.asarray(steps, jnp.int32),
-        "ftol": jnp.asarray(ftol, float),
-        "gtol": jnp.asarray(gtol, float),
-        "patience": jnp.asarray(patience, jnp.int32),
-        "learning_rate": jnp.asarray(learning_rate, float),
-        "lr_final": jnp.asarray(lr_final, float),
+    points = _hoisted_points_fn(kind.name)(heli, flights) if space.n_params == 0 else None
+    return _Problem(heli, goal, kind, initial, goal.structure(), goal.data(), flights, points)
+
+
+def _controls(solver: Solver, stopping: Stopping) -> dict[str, jax.Array]:
+    """The traced solver numbers (a change does not recompile)."""
+    return {
+        "max_steps": jnp.asarray(solver.steps, jnp.int32),
+        "ftol": jnp.asarray(stopping.ftol, float),
+        "gtol": jnp.asarray(stopping.gtol, float),
+        "patience": jnp.asarray(stopping.patience, jnp.int32),
+        "learning_rate": jnp.asarray(solver.learning_rate, float),
+        "lr_final": jnp.asarray(solver.lr_final, float),
     }
-    init_fn, step_fn = _compiled(space, structure, config, hoisted)
 
-    def run_step(state):
-        return step_fn(state, heli, flights, data, points, ctl)
 
-    state0 = init_fn(initial)
-    ckpt = Path(checkpoint) / CHECKPOINT_NAME if checkpoint is not None else None
-    fp = _fingerprint(
-        heli,
-        space,
-        goal,
-        config,
-        n_starts,
-        seed,
-        {
-            "steps": steps,
-            "ftol": ftol,
-            "gtol": gtol,
-            "patience": patience,
-            "learning_rate": learning_rate,
-            "lr_final": lr_final,
-        },
+def _stepper(problem: _Problem, config: SolverConfig, ctl: dict) -> tuple[Callable, Callable]:
+    """``(init(designs) -> State, step(State) -> (State, StepOut))`` of the cached program."""
+    hoisted = problem.points is not None
+    init_fn, step_fn = _compiled(problem.space, problem.structure, config.static(), hoisted)
+    p = problem
+
+    def step(state):
+        return step_fn(state, p.heli, p.flights, p.data, p.points, ctl)
+
+    return init_fn, step
+
+
+#: Per-step history kept for each start (``Result.history``).
+_HISTORY = ("value", "grad_norm", "n_feasible", "active", "n_trim_failed", "nonfinite")
+
+
+def _resumed(ckpt: Path, state0: State, problem: _Problem, fp: str):
+    """``(state, history)`` of a run continued from ``ckpt`` (checked against this run), or
+    the fresh ``(state0, empty history)`` with a :class:`CheckpointWarning` when there is
+    none."""
+    hist = {k: [] for k in _HISTORY}
+    if not ckpt.exists():
+        warnings.warn(
+            f"no checkpoint {ckpt} to resume from: starting a fresh run",
+            CheckpointWarning,
+            stacklevel=3,
+        )
+        return state0, hist
+    state, p0, g0, h, meta = load_checkpoint(ckpt, state0)
+    if meta.get("fingerprint") != fp:
+        raise CheckpointError(
+            f"checkpoint {ckpt} was written by a different run (helicopter, design "
+            "space, goal, solver settings, starts or seed differ)"
+        )
+    initial = problem.initial
+    if not (np.array_equal(p0, initial.params) and np.array_equal(g0, initial.gains)):
+        raise CheckpointError(f"checkpoint {ckpt}: the initial designs differ from this run's")
+    missing = sorted(set(hist) - set(h))
+    if missing:
+        raise CheckpointError(
+            f"checkpoint {ckpt} lacks history {missing} (written by an older version): "
+            "delete it or run without resume"
+        )
+    n_rows, n_starts = meta.get("step"), problem.n_starts
+    if any(np.shape(h[k]) != (n_rows, n_starts) for k in hist):
+        raise CheckpointError(
+            f"checkpoint {ckpt} is damaged: its history does not hold {n_rows} steps "
+            f"of {n_starts} starts"
+        )
+    return state, {k: list(np.asarray(h[k])) for k in hist}
+
+
+class _Loop:
+    """The host loop: steps until the budget or until every start has stopped, keeping the
+    history, writing checkpoints and calling ``progress``."""
+
+    def __init__(self, step, problem, solver, stopping, ckpt, fp, progress, t_start):
+        self.step, self.problem, self.solver, self.stopping = step, problem, solver, stopping
+        self.ckpt, self.fp, self.progress, self.t_start = ckpt, fp, progress, t_start
+        self.pending: list[StepOut] = []
+
+    def flush(self, hist: dict) -> None:
+        for o in self.pending:
+            for key in _HISTORY:
+                hist[key].append(np.asarray(getattr(o, key)))
+        self.pending.clear()
+
+    def save(self, state: State, hist: dict, k: int) -> None:
+        meta = {"fingerprint": self.fp, "step": k, "version": CHECKPOINT_VERSION}
+        save_checkpoint(self.ckpt, state, self.problem.initial, _hist_arrays(hist), meta)
+
+    def run(self, state: State, hist: dict, k: int) -> tuple[State, int, float]:
+        """Steps from ``k`` on; returns the final state, the steps done and steps/s."""
+        steps, every = self.solver.steps, self.stopping.check_every
+        t_loop, k0 = time.perf_counter(), k
+        while k < steps and not (k % every == 0 and bool(np.all(np.asarray(state.done)))):
+            state, out = self.step(state)
+            self.pending.append(out)
+            k += 1
+            if self.ckpt is not None and k % self.ckpt_every == 0:
+                self.flush(hist)
+                self.save(state, hist, k)
+            if k % every == 0 or k == steps:
+                self.flush(hist)
+                if self.progress is not None:
+                    p = self.problem
+                    self.progress(
+                        _progress(state, k, steps, p.n_starts, p.goal.n_speeds, hist, self.t_start)
+                    )
+        self.flush(hist)
+        jax.block_until_ready(state.value)
+        loop_s = time.perf_counter() - t_loop
+        rate = (k - k0) / loop_s if loop_s > 0 and k > k0 else float("nan")
+        if self.ckpt is not None:
+            self.save(state, hist, k)
+        return state, k, rate
+
+
+def _validity_codes(heli: Helicopter, goal: Goal, aux: Aux) -> np.ndarray:
+    """The library's validity code (:func:`jaxheli.validity.point_code`) of each speed."""
+    out = {"roots": aux.report.roots, "converged": aux.report.converged}
+    return np.asarray(_validity_fn()(heli, goal.flights(), out))
+
+
+@functools.lru_cache(maxsize=1)
+def _validity_fn() -> Callable:
+    return jax.jit(jax.vmap(point_code, in_axes=(None, 0, 0)))
+
+
+def _evaluation(problem: _Problem, heli: Helicopter, aux: Aux, value, i: int) -> Evaluation:
+    """Start ``i``'s :class:`Evaluation` from a step's batched output, with validity codes."""
+    one = jax.tree_util.tree_map(lambda x: x[i], aux)
+    ev = Evaluation.from_aux(one, value[i], problem.goal, problem.kind.controls)
+    ev.validity = _validity_codes(heli, problem.goal, one)
+    return ev
+
+
+def _best(step, state: State) -> tuple[int, StepOut, np.ndarray, np.ndarray]:
+    """Each start's best design evaluated by the same step; the best start (feasible first,
+    then the lowest objective), the step's output, the values and feasibility per start."""
+    best_state = state._replace(design=state.best_design, done=jnp.zeros_like(state.done))
+    _, out = step(best_state)
+    vals = np.asarray(out.value)
+    feas = np.asarray(jnp.all(out.aux.report.feasible, axis=-1))
+    order = np.lexsort((np.where(np.isfinite(vals), vals, np.inf), ~feas))
+    return int(order[0]), out, vals, feas
+
+
+def place_roots(
+    heli: Helicopter | Any,
+    design: DesignSpace | Design | Any = None,
+    goal: Goal | Any = None,
+    *,
+    solver: SolverConfig | None = None,
+    stopping: Stopping | None = None,
+    checkpointing: Checkpointing | None = None,
+    starts: int = 1,
+    seed: int = 0,
+    gain_spread: float = 0.1,
+    progress: Callable[[Progress], None] | None = None,
+    config: SolverConfig | None = None,
+    **settings: Any,
+) -> Result | Any:
+    """Optimise ``design`` so that ``heli``'s closed-loop roots meet ``goal`` at every speed.
+
+    ``heli`` may also be a linear plant (an :class:`optim.LinearPlant`, a list of them, or an
+    :class:`optim.PlantFunction`): see :func:`optim.plant.place_roots_plant`, which the call
+    is then handed to.
+
+    Args:
+        heli: the helicopter (its parameters are the start of the design).
+        design: a :class:`DesignSpace` (start at ``heli``'s values, zero gains), one
+            :class:`Design`, or a batch of designs (one start each). With one initial design,
+            ``starts - 1`` random starts are added (:meth:`DesignSpace.starts`, ``seed``,
+            ``gain_spread`` in gain units); all starts run together in one ``vmap``.
+        goal: the :class:`Goal`.
+        solver: a :class:`Solver` (optimiser: ``"adam"``, ``"lbfgs"`` or any
+            ``optax.GradientTransformation``; learning rate, step budget, Jacobian mode), or a
+            :class:`SolverConfig` (static settings only).
+        stopping: a :class:`Stopping` (tolerances, patience, check interval).
+        checkpointing: a :class:`Checkpointing` (directory, interval, resume).
+        starts, seed, gain_spread: the multi-start (see ``design``).
+        progress: called with a :class:`Progress` every ``check_every`` steps.
+        config: the older name of ``solver``.
+        **settings: each setting of those objects by keyword, as :data:`optim.settings.KEYWORDS`
+            lists: ``optimizer``, ``jacobian``, ``learning_rate``, ``lr_final``, ``steps``,
+            ``ftol``, ``gtol``, ``patience``, ``check_every``, ``checkpoint`` (a folder),
+            ``checkpoint_every``, ``resume``. A setting given both as a keyword and in an
+            object must agree with it.
+
+    Returns:
+        A :class:`Result`: the best design over the starts (feasible first, then the lowest
+        objective), the optimised helicopter, evaluations before and after, history and
+        timings.
+
+    Raises:
+        ValueError: for a setting given twice with different values, settings out of range,
+            a design space and goal of different models, goal costs for parameters the design
+            does not vary, or a damaged or foreign checkpoint (:class:`CheckpointError`).
+        TypeError: for an unknown keyword or a design of the wrong type.
+    """
+    from optim.plant import is_plant, place_roots_plant
+
+    if is_plant(heli):
+        return place_roots_plant(
+            heli, design, goal, solver=solver, stopping=stopping, checkpointing=checkpointing,
+            starts=starts, seed=seed, gain_spread=gain_spread, progress=progress, config=config,
+            **settings,
+        )  # fmt: skip
+    t_start = time.perf_counter()
+    solver, stopping, checkpointing = resolve(
+        solver, stopping, checkpointing, config=config, **settings
     )
-    hist = {
-        "value": [],
-        "grad_norm": [],
-        "n_feasible": [],
-        "active": [],
-        "n_trim_failed": [],
-        "nonfinite": [],
-    }
-    state = state0
-    if resume:
-        if ckpt is None:
-            raise ValueError("resume=True needs checkpoint=DIR")
-        if not ckpt.exists():
-            warnings.warn(
-                f"no checkpoint {ckpt} to resume from: starting a fresh run",
-                CheckpointWarning,
-                stacklevel=2,
-            )
-        else:
-            state, p0, g0, h, meta = load_checkpoint(ckpt, state0)
-            if meta.get("fingerprint") != fp:
-                raise CheckpointError(
-                    f"checkpoint {ckpt} was written by a different run (helicopter, design "
-                    "space, goal, solver settings, starts or seed differ)"
-                )
-            if not (np.array_equal(p0, initial.params) and np.array_equal(g0, initial.gains)):
-                raise CheckpointError(
-                    f"checkpoint {ckpt}: the initial designs differ from this run's"
-                )
-            missing = sorted(set(hist) - set(h))
-            if missing:
-                raise CheckpointError(
-                    f"checkpoint {ckpt} lacks history {missing} (written by an older version): "
-                    "delete it or run without resume"
-                )
-            n_rows = meta.get("step")
-            if any(np.shape(h[k]) != (n_rows, n_starts) for k in hist):
-                raise CheckpointError(
-                    f"checkpoint {ckpt} is damaged: its history does not hold {n_rows} steps "
-                    f"of {n_starts} starts"
-                )
-            hist = {k: list(np.asarray(h[k])) for k in hist}
+    problem = _problem(heli, design, goal, starts, seed, gain_spread)
+    init_fn, step = _stepper(problem, solver, _controls(solver, stopping))
+    state0 = init_fn(problem.initial)
+    fp = _fingerprint(heli, problem.space, goal, solver, problem.n_starts, seed, stopping)
+    ckpt = checkpointing.directory
+    ckpt = Path(ckpt) / CHECKPOINT_NAME if ckpt is not None else None
+    state, hist = state0, {k: [] for k in _HISTORY}
+    if checkpointing.resume:
+        state, hist = _resumed(ckpt, state0, problem, fp)
 
     # "before": the initial designs, evaluated by the same compiled step. Timed from the call:
     # a design without helicopter parameters compiles its model (points) before this step.
-    new_state, out0 = run_step(state0)
+    new_state, out0 = step(state0)
     jax.block_until_ready(out0.value)
     first_step_s = time.perf_counter() - t_start
-    before = Evaluation.from_aux(
-        jax.tree_util.tree_map(lambda x: x[0], out0.aux), out0.value[0], goal, kind.controls
-    )
+    heli0 = problem.space.helicopter(heli, problem.initial[0])
+    before = _evaluation(problem, heli0, out0.aux, out0.value, 0)
+    loop = _Loop(step, problem, solver, stopping, ckpt, fp, progress, t_start)
+    loop.ckpt_every = checkpointing.every
     k = len(hist["value"])
-    pending = []
     if k == 0:  # fresh run: the first step is already done
-        state = new_state
-        pending.append(out0)
-        k = 1
-    t_loop = time.perf_counter()
-    k_loop0 = k
+        state, k = new_state, 1
+        loop.pending.append(out0)
+    state, k, steps_per_s = loop.run(state, hist, k)
 
-    def flush():
-        for o in pending:
-            hist["value"].append(np.asarray(o.value))
-            hist["grad_norm"].append(np.asarray(o.grad_norm))
-            hist["n_feasible"].append(np.asarray(o.n_feasible))
-            hist["active"].append(np.asarray(o.active))
-            hist["n_trim_failed"].append(np.asarray(o.n_trim_failed))
-            hist["nonfinite"].append(np.asarray(o.nonfinite))
-        pending.clear()
+    b, out_b, vals, feas_all = _best(step, state)
+    return _result(problem, state, b, out_b, vals, feas_all, before, hist, k, solver, stopping,
+                   seed, gain_spread, t_start, first_step_s, steps_per_s)  # fmt: skip
 
-    def all_done() -> bool:
-        return bool(np.all(np.asarray(state.done)))
 
-    while k < steps and not (k % check_every == 0 and all_done()):
-        state, out = run_step(state)
-        pending.append(out)
-        k += 1
-        if ckpt is not None and k % checkpoint_every == 0:
-            flush()
-            save_checkpoint(
-                ckpt,
-                state,
-                initial,
-                _hist_arrays(hist),
-                {"fingerprint": fp, "step": k, "version": CHECKPOINT_VERSION},
-            )
-        if k % check_every == 0 or k == steps:
-            flush()
-            if progress is not None:
-                progress(_progress(state, k, steps, n_starts, goal.n_speeds, hist, t_start))
-    flush()
-    jax.block_until_ready(state.value)
-    loop_s = time.perf_counter() - t_loop
-    steps_per_s = (k - k_loop0) / loop_s if loop_s > 0 and k > k_loop0 else float("nan")
-    if ckpt is not None:
-        save_checkpoint(
-            ckpt,
-            state,
-            initial,
-            _hist_arrays(hist),
-            {"fingerprint": fp, "step": k, "version": CHECKPOINT_VERSION},
-        )
-
-    # "after": each start's best design, evaluated by the same step
-    best_state = state._replace(design=state.best_design, done=jnp.zeros_like(state.done))
-    _, out_b = run_step(best_state)
-    vals = np.asarray(out_b.value)
-    feas_all = np.asarray(jnp.all(out_b.aux.report.feasible, axis=-1))
-    order = np.lexsort((np.where(np.isfinite(vals), vals, np.inf), ~feas_all))
-    b = int(order[0])
-    after = Evaluation.from_aux(
-        jax.tree_util.tree_map(lambda x: x[b], out_b.aux), vals[b], goal, kind.controls
-    )
+def _result(problem, state, b, out_b, vals, feas_all, before, hist, k, solver, stopping, seed,
+            gain_spread, t_start, first_step_s, steps_per_s) -> Result:  # fmt: skip
+    """The :class:`Result` of a finished run whose best start is ``b``."""
+    space, heli = problem.space, problem.heli
     best = state.best_design[b]
     desc = space.describe(best)
     heli_opt = space.helicopter(heli, best)
+    after = _evaluation(problem, heli_opt, out_b.aux, out_b.value, b)
     message = ""
     try:
         heli_opt = Helicopter.from_dict(heli_opt.to_dict(), name=heli.name)
@@ -1172,11 +1215,11 @@ def place_roots(
             "steps": int(steps_done[i]),
             "design": space.describe(state.best_design[i]),
         }
-        for i in range(n_starts)
+        for i in range(problem.n_starts)
     ]
     return Result(
         space=space,
-        goal=goal,
+        goal=problem.goal,
         design=best,
         values=desc["params"],
         gains=desc["gains"],
@@ -1191,16 +1234,16 @@ def place_roots(
         wall_time_s=time.perf_counter() - t_start,
         first_step_s=first_step_s,
         steps_per_s=steps_per_s,
-        config=config,
+        config=solver.static(),
         seed=seed,
         settings={
-            "learning_rate": learning_rate,
-            "lr_final": lr_final,
-            "steps": steps,
-            "ftol": ftol,
-            "gtol": gtol,
-            "patience": patience,
-            "starts": n_starts,
+            "learning_rate": solver.learning_rate,
+            "lr_final": solver.lr_final,
+            "steps": solver.steps,
+            "ftol": stopping.ftol,
+            "gtol": stopping.gtol,
+            "patience": stopping.patience,
+            "starts": problem.n_starts,
             "gain_spread": gain_spread,
         },
         message=message,
@@ -1243,7 +1286,7 @@ def batch_evaluator(
     goal: Goal,
     n: int,
     *,
-    optimizer: str = "adam",
+    optimizer: str | optax.GradientTransformation = "adam",
     jacobian: str = "forward",
 ) -> Callable[[Design], StepOut]:
     """``f(designs) -> StepOut`` for batches of exactly ``n`` designs: value, gradient (raw
@@ -1277,7 +1320,7 @@ def batch_evaluator(
     return f
 
 
-@functools.cache
+@functools.lru_cache(maxsize=_CACHE_SIZE)
 def _evaluate_fn(space: DesignSpace, structure: GoalStructure):
     objective = make_objective(space, structure, "reverse")
     return jax.jit(
@@ -1319,7 +1362,7 @@ def value_and_grad(heli: Helicopter, design: Design, goal: Goal, *, jacobian="fo
     return fn(design, heli, goal.flights(), goal.data(), points)
 
 
-@functools.cache
+@functools.lru_cache(maxsize=_CACHE_SIZE)
 def _vg_fn(space, structure, jacobian, hoisted):
     objective = make_objective(space, structure, jacobian)
 
@@ -1331,13 +1374,16 @@ def _vg_fn(space, structure, jacobian, hoisted):
 
 __all__ = [
     "KNOT",
+    "Checkpointing",
     "CheckpointError",
     "CheckpointWarning",
     "batch_evaluator",
     "Evaluation",
     "Progress",
     "Result",
+    "Solver",
     "SolverConfig",
+    "Stopping",
     "evaluate",
     "make_objective",
     "model_points",

@@ -210,11 +210,11 @@ def test_goal_structure_and_data_split():
 def test_region_penalty_terms():
     """Built on jaxheli.objectives: zero-ish inside the region, about linear outside, each
     term in units of its scale; the frequency band ignores real roots."""
-    from optim.goals import region_penalty, soft_hinge
+    from optim.goals import goal_region_penalty, soft_hinge
 
     def pen(lam, **kw):
         goal = optim.Goal.from_knots([0.0], **kw)
-        return float(region_penalty(jnp.asarray(lam), goal.structure(), goal.data()))
+        return float(goal_region_penalty(jnp.asarray(lam), goal.structure(), goal.data()))
 
     inside = [-0.5 + 0.5j, -0.5 - 0.5j, -1.0, -2.0]
     assert pen(inside, zeta_min=0.3, sigma_min=0.2) < 1e-10
