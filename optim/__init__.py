@@ -24,6 +24,14 @@ lateral or coupled one (:mod:`optim.models`).
 from optim.design import GAIN_PRESETS, Design, DesignSpace, Gains, Param, stack
 from optim.goals import DEFAULT_CONTROL_LIMITS, Goal
 from optim.models import ModelKind, ModelPoint, get_model, model_names, register_model
+from optim.plant import (
+    LinearPlant,
+    OutputFeedback,
+    PlantResult,
+    PlantSpace,
+    SpectralAbscissa,
+    closed_loop,
+)
 from optim.settings import Checkpointing, Solver, SolverConfig, Stopping
 from optim.solver import (
     CheckpointError,
@@ -51,6 +59,12 @@ __all__ = [
     "Evaluation",
     "Gains",
     "Goal",
+    "LinearPlant",
+    "OutputFeedback",
+    "PlantResult",
+    "PlantSpace",
+    "SpectralAbscissa",
+    "closed_loop",
     "ModelKind",
     "ModelPoint",
     "Param",

@@ -240,12 +240,19 @@ KEYWORDS: dict[str, tuple[type, str]] = {
 }
 
 
-def _merge(cls: type, given: Any, arg: str, keywords: Mapping[str, Any]) -> Any:
+def _merge(cls: type, given: Any, arg: str, keywords: Mapping[str, Any], base: Any = None) -> Any:
     """An instance of ``cls`` from the object ``given`` (named ``arg``, or ``None``) and the
-    keywords meant for it; a keyword that is also a field of ``given`` must equal it."""
+    keywords meant for it; a keyword that is also a field of ``given`` must equal it.
+    ``base`` (an instance) supplies the defaults when nothing is given."""
     fields = {k: KEYWORDS[k][1] for k in keywords}
     if given is None:
-        return cls(**{fields[k]: v for k, v in keywords.items()})
+        values = (
+            {}
+            if base is None
+            else {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+        )
+        values.update({fields[k]: v for k, v in keywords.items()})
+        return cls(**values)
     own = {f.name for f in dataclasses.fields(given)}
     clash = [
         f"{k}={v!r} against {arg}.{fields[k]}={getattr(given, fields[k])!r}"
@@ -268,6 +275,7 @@ def resolve(
     checkpointing: Checkpointing | None = None,
     *,
     config: SolverConfig | None = None,
+    base: Solver | None = None,
     **keywords: Any,
 ) -> tuple[Solver, Stopping, Checkpointing]:
     """The settings of one run from the objects given and the keyword arguments.
@@ -278,6 +286,8 @@ def resolve(
         stopping: a :class:`Stopping`.
         checkpointing: a :class:`Checkpointing`.
         config: the older name of ``solver`` (either, not both).
+        base: the defaults of the solver settings when neither ``solver`` nor ``config`` is
+            given (``None``: :class:`Solver`'s).
         **keywords: any of :data:`KEYWORDS` (``optimizer=``, ``steps=``, ``ftol=``,
             ``checkpoint=``...); ``None`` means "not given".
 
@@ -310,7 +320,7 @@ def resolve(
         for cls in (Solver, Stopping, Checkpointing)
     }
     return (
-        _merge(Solver, solver, arg, groups[Solver]),
+        _merge(Solver, solver, arg, groups[Solver], base),
         _merge(Stopping, stopping, "stopping", groups[Stopping]),
         _merge(Checkpointing, checkpointing, "checkpointing", groups[Checkpointing]),
     )

@@ -1104,9 +1104,9 @@ def place_roots(
     solver: SolverConfig | None = None,
     stopping: Stopping | None = None,
     checkpointing: Checkpointing | None = None,
-    starts: int = 1,
+    starts: int | None = None,
     seed: int = 0,
-    gain_spread: float = 0.1,
+    gain_spread: float | None = None,
     progress: Callable[[Progress], None] | None = None,
     config: SolverConfig | None = None,
     **settings: Any,
@@ -1129,7 +1129,8 @@ def place_roots(
             :class:`SolverConfig` (static settings only).
         stopping: a :class:`Stopping` (tolerances, patience, check interval).
         checkpointing: a :class:`Checkpointing` (directory, interval, resume).
-        starts, seed, gain_spread: the multi-start (see ``design``).
+        starts, seed, gain_spread: the multi-start (see ``design``; defaults 1 start and
+            0.1 gain units for a helicopter).
         progress: called with a :class:`Progress` every ``check_every`` steps.
         config: the older name of ``solver``.
         **settings: each setting of those objects by keyword, as :data:`optim.settings.KEYWORDS`
@@ -1161,6 +1162,8 @@ def place_roots(
     solver, stopping, checkpointing = resolve(
         solver, stopping, checkpointing, config=config, **settings
     )
+    starts = 1 if starts is None else starts
+    gain_spread = 0.1 if gain_spread is None else gain_spread
     problem = _problem(heli, design, goal, starts, seed, gain_spread)
     init_fn, step = _stepper(problem, solver, _controls(solver, stopping))
     state0 = init_fn(problem.initial)
