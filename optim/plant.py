@@ -725,8 +725,11 @@ PLANT_SOLVER = Solver(steps=2000, learning_rate=0.05, lr_final=1e-3)
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(fn, n_plants: int, feedthrough: bool, space: PlantSpace, goal, config):
-    """``(init, step)`` jitted and vmapped over starts, cached per static structure."""
+def _compiled(
+    fn, n_plants: int, feedthrough: bool, space: PlantSpace, goal, config, chunk_steps: int
+):
+    """``(init, run)``: ``run(state, plants, ctl)`` does ``chunk_steps`` steps of every start
+    (``vmap``) and returns the state and the steps' outputs; cached per static structure."""
     template = _Plants(None, fn, n_plants, feedthrough, None)
     f = _objective(template, space, goal)
     opt = config.make()
@@ -783,11 +786,16 @@ def _compiled(fn, n_plants: int, feedthrough: bool, space: PlantSpace, goal, con
         )
         return out_state, _Out(smooth, true, gnorm, ~state.done, ~finite)
 
+    def chunk(state, fixed, ctl):
+        # `chunk_steps` steps in one program: plants are small, so a host call per step
+        # would cost more than the step itself
+        def body(st, _):
+            return jax.vmap(step_one, in_axes=(0, None, None))(st, fixed, ctl)
+
+        return jax.lax.scan(body, state, None, length=chunk_steps)
+
     init = jax.jit(jax.vmap(init_one))
-    step = jax.jit(
-        jax.vmap(step_one, in_axes=(0, None, None)), compiler_options=config.compiler_options()
-    )
-    return init, step
+    return init, jax.jit(chunk, compiler_options=config.compiler_options())
 
 
 # --------------------------------------------------------------------------- the result
@@ -938,9 +946,10 @@ def place_roots_plant(
         goal: a :class:`SpectralAbscissa` (``None``: the default one).
         solver: a :class:`optim.Solver` (default :data:`PLANT_SOLVER`: Adam, 2000 steps,
             learning rate 0.05 decaying to 5e-5).
-        stopping: only ``check_every`` applies (the annealed objective changes every step, so
-            the tolerance tests would stop a start early); a start stops at the budget or at
-            a non-finite value.
+        stopping: only ``check_every`` applies: the steps between two looks of the host,
+            run as one compiled program (the annealed objective changes every step, so the
+            tolerance tests would stop a start early); a start stops at the budget or at a
+            non-finite value.
         checkpointing: not supported for plants (the runs are short).
         starts: the number of starts (default ``goal.starts``).
         seed: the seed of the random starts.
@@ -994,33 +1003,35 @@ def place_roots_plant(
         "t0": jnp.asarray(t0, float),
         "t1": jnp.asarray(t1, float),
     }
-    init_fn, step_fn = _compiled(
-        plants.fn, plants.n_plants, plants.feedthrough, space, goal, solver.static()
+    chunk = min(stopping.check_every, solver.steps)
+    init_fn, run_fn = _compiled(
+        plants.fn, plants.n_plants, plants.feedthrough, space, goal, solver.static(), chunk
     )
     state = init_fn(initial)
     hist: dict[str, list] = {"true": [], "smooth": [], "grad_norm": [], "active": []}
     first_step_s = float("nan")
     k = 0
     while k < solver.steps:
-        state, out = step_fn(state, plants.fixed, ctl)
+        # the last chunk may run past the budget: those steps find every start done
+        state, out = run_fn(state, plants.fixed, ctl)
         for key in hist:
-            hist[key].append(out._asdict()[key] if key != "active" else out.active)
-        k += 1
-        if k == 1:
+            hist[key].append(np.asarray(getattr(out, key)))
+        if k == 0:
             jax.block_until_ready(out.true)
             first_step_s = time.perf_counter() - t_start
-        if k % stopping.check_every == 0 or k == solver.steps:
-            if bool(np.all(np.asarray(state.done))):
-                break
-            if progress is not None:
-                bv = np.asarray(state.best_value)
-                progress(
-                    Progress(
-                        k, solver.steps, float(np.min(bv)), int(np.sum(~np.asarray(state.done))),
-                        n_starts, 0, time.perf_counter() - t_start,
-                    )
-                )  # fmt: skip
-    history = {key: np.stack([np.asarray(v) for v in rows]) for key, rows in hist.items()}
+        k = min(k + chunk, solver.steps)
+        if bool(np.all(np.asarray(state.done))):
+            break
+        if progress is not None:
+            bv = np.asarray(state.best_value)
+            progress(
+                Progress(
+                    k, solver.steps, float(np.min(bv)), int(np.sum(~np.asarray(state.done))),
+                    n_starts, 0, time.perf_counter() - t_start,
+                )
+            )  # fmt: skip
+    k = int(np.max(np.asarray(state.step)))
+    history = {key: np.concatenate(rows)[:k] for key, rows in hist.items()}
     act = history.pop("active").astype(bool)
     history = {key: np.where(act, v.astype(float), np.nan) for key, v in history.items()}
     frac = np.arange(k) / max(solver.steps - 1, 1)
