@@ -24,6 +24,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from jaxheli.cli import (
     InputError,
@@ -59,8 +60,18 @@ DEMO = {
 
 
 # --------------------------------------------------------------------------- parsing
-def parse_vary(specs: list[str] | None):
-    """``--vary PATH:LO:HI[:log]`` items -> :class:`optim.Param` list."""
+def parse_vary(specs: list[str] | None) -> list:
+    """Parse ``--vary`` items.
+
+    Args:
+        specs: ``PATH:LO:HI[:log]`` strings (or ``None``).
+
+    Returns:
+        The :class:`optim.Param` list.
+
+    Raises:
+        InputError: for a malformed item.
+    """
     from optim import Param
 
     out = []
@@ -73,7 +84,17 @@ def parse_vary(specs: list[str] | None):
 
 
 def parse_costs(specs: list[str] | None) -> dict[str, float]:
-    """``--cost PATH=WEIGHT`` items -> mapping."""
+    """Parse ``--cost`` items.
+
+    Args:
+        specs: ``PATH=WEIGHT`` strings (or ``None``).
+
+    Returns:
+        Weight by parameter path.
+
+    Raises:
+        InputError: for a malformed item.
+    """
     out = {}
     for spec in specs or []:
         path, sep, w = spec.partition("=")
@@ -103,8 +124,18 @@ MAX_STARTS = 1024
 MAX_STEPS = 100_000
 
 
-def build_problem(args):
-    """``(heli, space, goal)`` from parsed arguments (raises :class:`InputError`)."""
+def build_problem(args: argparse.Namespace) -> tuple:
+    """The problem the command line describes.
+
+    Args:
+        args: the parsed arguments.
+
+    Returns:
+        ``(heli, space, goal)``.
+
+    Raises:
+        InputError: for inconsistent or invalid arguments (one line).
+    """
     import optim
     from optim.design import GAIN_PRESETS
 
@@ -212,7 +243,22 @@ def _use_compile_cache(path) -> None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
-def run(args, heli, space, goal) -> int:
+def run(args: argparse.Namespace, heli: Any, space: Any, goal: Any) -> int:
+    """Optimise, print the summary and timings, and write the result files.
+
+    Args:
+        args: the parsed arguments.
+        heli: the helicopter.
+        space: the design space.
+        goal: the goal.
+
+    Returns:
+        The exit status: 0 when feasible and inside the model, 1 otherwise.
+
+    Raises:
+        InputError: for settings the solver refuses (one line).
+        Interrupted: on Ctrl-C (naming the last checkpoint).
+    """
     import optim
 
     _use_compile_cache(getattr(args, "compile_cache", None))
@@ -271,14 +317,28 @@ def _checkpoint_note(out) -> str:
     return f"no checkpoint was written yet in {out}"
 
 
-def cmd_optimise(args) -> int:
-    """``jaxheli optimise``."""
+def cmd_optimise(args: argparse.Namespace) -> int:
+    """``jaxheli optimise``.
+
+    Args:
+        args: the parsed arguments.
+
+    Returns:
+        The exit status.
+    """
     heli, space, goal = build_problem(args)
     return run(args, heli, space, goal)
 
 
-def cmd_demo(args) -> int:
-    """``jaxheli demo``: the main job on the built-in hingeless helicopter."""
+def cmd_demo(args: argparse.Namespace) -> int:
+    """``jaxheli demo``: the main job on the built-in hingeless helicopter.
+
+    Args:
+        args: the parsed arguments.
+
+    Returns:
+        The exit status.
+    """
     ns = argparse.Namespace(
         helicopter=DEMO["helicopter"],
         vary=DEMO["vary"],
@@ -347,9 +407,13 @@ def _add_common(sp) -> None:
     )
 
 
-def register(sub) -> None:
-    """Add ``optimise`` and ``demo`` to the ``jaxheli`` subparsers ``sub`` (the
-    ``jaxheli.commands`` entry point)."""
+def register(sub: Any) -> None:
+    """Add ``optimise`` and ``demo`` to the ``jaxheli`` subparsers (the
+    ``jaxheli.commands`` entry point).
+
+    Args:
+        sub: the ``argparse`` subparsers object.
+    """
     so = sub.add_parser(
         "optimise",
         aliases=["optimize"],

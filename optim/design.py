@@ -90,7 +90,17 @@ class Param:
 
     @classmethod
     def parse(cls, spec: str) -> Param:
-        """From ``PATH:LO:HI`` or ``PATH:LO:HI:log`` (or ``:linear``)."""
+        """A parameter from its text form.
+
+        Args:
+            spec: ``PATH:LO:HI`` or ``PATH:LO:HI:log`` (or ``:linear``).
+
+        Returns:
+            The :class:`Param`.
+
+        Raises:
+            ValueError: for a malformed spec or bad bounds.
+        """
         parts = spec.strip().split(":")
         if len(parts) not in (3, 4):
             raise ValueError(f"bad parameter {spec!r}: expected PATH:LO:HI or PATH:LO:HI:log")
@@ -109,8 +119,15 @@ class Param:
             return (jnp.log(x) - a) / (b - a)
         return (x - self.lower) / (self.upper - self.lower)
 
-    def to_physical(self, z):
-        """Raw (unconstrained) -> physical value in (lower, upper)."""
+    def to_physical(self, z: jax.Array) -> jax.Array:
+        """Raw (unconstrained) -> physical value in (lower, upper).
+
+        Args:
+            z: raw values.
+
+        Returns:
+            Physical values (the leaf's SI unit).
+        """
         s = jax.nn.sigmoid(z)
         if self.scale == "log":
             a, b = math.log(self.lower), math.log(self.upper)
@@ -118,13 +135,27 @@ class Param:
             return jnp.clip(jnp.exp(a + (b - a) * s), self.lower, self.upper)
         return self.lower + (self.upper - self.lower) * s
 
-    def to_raw(self, x):
-        """Physical -> raw; values at or beyond a bound are moved just inside it."""
+    def to_raw(self, x: Any) -> jax.Array:
+        """Physical -> raw; values at or beyond a bound are moved just inside it.
+
+        Args:
+            x: physical values (SI).
+
+        Returns:
+            Raw values.
+        """
         u = jnp.clip(self._unit(jnp.asarray(x, dtype=float)), _EDGE, 1.0 - _EDGE)
         return jnp.log(u) - jnp.log1p(-u)
 
-    def normalised(self, x):
-        """Position of ``x`` in the interval, 0 at ``lower`` and 1 at ``upper`` (on its scale)."""
+    def normalised(self, x: jax.Array) -> jax.Array:
+        """Position of ``x`` in the interval, 0 at ``lower`` and 1 at ``upper`` (on its scale).
+
+        Args:
+            x: physical values (SI).
+
+        Returns:
+            The positions (-).
+        """
         return self._unit(x)
 
 
@@ -164,11 +195,17 @@ def param_unit(path: str) -> str:
 
 
 def check_param_bounds(p: Param) -> None:
-    """Raise ValueError for a :class:`Param` whose path is not a helicopter leaf or whose
-    bounds leave the leaf's allowed range (naming the path, the bounds and the range).
+    """Check a helicopter parameter's path and bounds.
 
     A bound may equal an open limit (``rotor.hinge_offset`` up to 0.3): the sigmoid
     reparametrisation never reaches it.
+
+    Args:
+        p: the parameter.
+
+    Raises:
+        ValueError: for a path that is not a helicopter leaf or bounds that leave the leaf's
+            allowed range (naming the path, the bounds and the range).
     """
     from jaxheli.model import PART_TYPES
     from jaxheli.pytree import range_text
@@ -228,7 +265,18 @@ class Gains:
 
     @classmethod
     def preset(cls, name: str, **kw) -> tuple[str, Gains]:
-        """``(model name, Gains)`` of a named structure in :data:`GAIN_PRESETS`."""
+        """A named gain structure of :data:`GAIN_PRESETS`.
+
+        Args:
+            name: ``lon``, ``lon-full``, ``lat`` or ``coupled``.
+            **kw: the other fields of :class:`Gains`.
+
+        Returns:
+            ``(model name, Gains)``.
+
+        Raises:
+            ValueError: for an unknown name.
+        """
         if name not in GAIN_PRESETS:
             raise ValueError(
                 f"unknown gain structure {name!r}: available are {', '.join(GAIN_PRESETS)}"
@@ -238,7 +286,15 @@ class Gains:
 
     @classmethod
     def full(cls, model: str = "longitudinal", **kw) -> Gains:
-        """Every state of ``model`` fed back to every input (full-state feedback)."""
+        """Every state of ``model`` fed back to every input (full-state feedback).
+
+        Args:
+            model: the model kind's name.
+            **kw: the other fields of :class:`Gains`.
+
+        Returns:
+            The :class:`Gains`.
+        """
         mk = get_model(model)
         return cls({i: mk.states for i in mk.inputs}, **kw)
 
@@ -377,13 +433,27 @@ class DesignSpace:
 
     # ---- raw <-> physical
     def param_values(self, design: Design) -> jax.Array:
-        """Physical parameter values (P,) (or (..., P) for a batch), SI."""
+        """Physical parameter values of a design.
+
+        Args:
+            design: one design or a batch.
+
+        Returns:
+            (P,) (or (..., P) for a batch), SI.
+        """
         p = design.params
         cols = [prm.to_physical(p[..., k]) for k, prm in enumerate(self.params)]
         return jnp.stack(cols, axis=-1) if cols else p
 
     def gain_values(self, design: Design) -> jax.Array:
-        """Physical free gains (n_sched, G) (or batched), in the order of :attr:`gain_names`."""
+        """Physical free gains of a design, in the order of :attr:`gain_names`.
+
+        Args:
+            design: one design or a batch.
+
+        Returns:
+            (n_sched, G) (or batched), in the units of :attr:`gain_units`.
+        """
         g = design.gains
         if not self.n_gains:
             return g
@@ -396,7 +466,14 @@ class DesignSpace:
         return jnp.where(bounded, sig, scale * g)
 
     def gain_matrices(self, design: Design) -> jax.Array:
-        """Gain matrices ``K`` (n_sched, inputs, states), zero outside the structure mask."""
+        """Gain matrices of a design, zero outside the structure mask (plus ``fixed_gains``).
+
+        Args:
+            design: one design or a batch.
+
+        Returns:
+            ``K`` (n_sched, inputs, states) (or batched).
+        """
         kind = self.kind
         k = self.gain_values(design)
         shape = k.shape[:-1] + (kind.n_inputs, kind.n_states)
@@ -408,7 +485,15 @@ class DesignSpace:
         return K
 
     def helicopter(self, heli: Helicopter, design: Design) -> Helicopter:
-        """``heli`` with the design's parameter values (traceable; no validation)."""
+        """``heli`` with the design's parameter values (traceable; no validation).
+
+        Args:
+            heli: the helicopter.
+            design: one design.
+
+        Returns:
+            The changed helicopter.
+        """
         if not self.params:
             return heli
         vals = self.param_values(design)
@@ -434,11 +519,23 @@ class DesignSpace:
         *,
         n_speeds: int | None = None,
     ) -> Design:
-        """A design at ``heli``'s current parameter values (or ``values`` by path) and gains.
+        """A design at ``heli``'s current parameter values (or ``values``) and gains.
 
-        ``gains``: a mapping from gain name (``"B1/theta"``) to value, an array of the free
-        gains (G,) or, when scheduled, (n_speeds, G); default zero. ``n_speeds`` is needed
-        when the gains are scheduled. Values outside their bounds are moved just inside.
+        Values outside their bounds are moved just inside.
+
+        Args:
+            heli: the helicopter whose values are the default.
+            values: parameter values by path (SI).
+            gains: a mapping from gain name (``"B1/theta"``) to value, an array of the free
+                gains (G,) or, when scheduled, (n_speeds, G); default zero.
+            n_speeds: the number of goal speeds (needed when the gains are scheduled).
+
+        Returns:
+            One :class:`Design`.
+
+        Raises:
+            ValueError: for unknown names, gains of the wrong shape, or scheduled gains
+                without ``n_speeds``.
         """
         values = dict(values or {})
         unknown = sorted(set(values) - set(self.param_names))
@@ -483,6 +580,18 @@ class DesignSpace:
         trimmed by 10% at each end, and add a normal perturbation of standard deviation
         ``gain_spread`` (gain units) to each unbounded gain of ``initial``. Deterministic for a
         given ``seed`` (``jax.random.key``).
+
+        Args:
+            initial: one design.
+            n: the number of starts.
+            seed: the random seed.
+            gain_spread: the perturbation of unbounded gains (gain units).
+
+        Returns:
+            The batch.
+
+        Raises:
+            ValueError: for a batched ``initial`` or ``n < 1``.
         """
         if initial.params.ndim != 1:
             raise ValueError("starts() expects an unbatched initial design")
@@ -508,7 +617,14 @@ class DesignSpace:
 
     # ---- reporting and storage
     def describe(self, design: Design) -> dict:
-        """Plain-Python description of one design: physical values and gains (JSON-able)."""
+        """Plain-Python description of one design (JSON-able).
+
+        Args:
+            design: one design.
+
+        Returns:
+            ``{"params": by path, "gains": by name, "K": nested lists}``.
+        """
         vals = np.asarray(self.param_values(design), dtype=float)
         gains = np.asarray(self.gain_values(design), dtype=float)
         out: dict[str, Any] = {
@@ -524,7 +640,11 @@ class DesignSpace:
         return out
 
     def to_dict(self) -> dict:
-        """The specification as plain data (for the result and checkpoint files)."""
+        """The specification as plain data (for the result and checkpoint files).
+
+        Returns:
+            A JSON-able dict (:meth:`from_dict` reads it back).
+        """
         g = None
         if self.gains is not None:
             b = self.gains.bounds
@@ -551,6 +671,17 @@ class DesignSpace:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> DesignSpace:
+        """The space :meth:`to_dict` describes.
+
+        Args:
+            data: the plain description.
+
+        Returns:
+            The :class:`DesignSpace`.
+
+        Raises:
+            ValueError: as the constructor.
+        """
         g = data.get("gains")
         gains = None
         if g is not None:
@@ -607,6 +738,7 @@ class Design:
         return self.space.gain_matrices(self)
 
     def describe(self) -> dict:
+        """Plain description (see :meth:`DesignSpace.describe`)."""
         return self.space.describe(self)
 
 

@@ -86,9 +86,16 @@ FEASIBILITY_TOL = 1e-9
 
 # --------------------------------------------------------------------------- penalties
 # The penalties themselves are the library's (jaxheli.objectives): one definition each.
-def oscillatory_weight(lam):
+def oscillatory_weight(lam: jax.Array) -> jax.Array:
     """``Im^2 / (Im^2 + 1e-4)``: about 1 for oscillatory roots, 0 for real ones (the
-    frequency band applies to oscillatory roots only)."""
+    frequency band applies to oscillatory roots only).
+
+    Args:
+        lam: roots (1/s).
+
+    Returns:
+        The weights, the shape of ``lam``.
+    """
     return lam.imag**2 / (lam.imag**2 + 1e-4)
 
 
@@ -129,11 +136,18 @@ def goal_region_penalty(lam: jax.Array, structure: GoalStructure, data: dict) ->
     return total
 
 
-def charpoly_coefficients(target_roots) -> np.ndarray:
+def charpoly_coefficients(target_roots: Any) -> np.ndarray:
     """Real characteristic-polynomial coefficients (highest power first) of target roots.
 
-    ``target_roots`` (..., n) must be closed under conjugation; the imaginary parts of the
-    result (round-off) are dropped after a check.
+    Args:
+        target_roots: (..., n) roots (1/s), closed under conjugation; the imaginary parts of
+            the result (round-off) are dropped after a check.
+
+    Returns:
+        The coefficients (..., n + 1).
+
+    Raises:
+        ValueError: for roots not closed under conjugation.
     """
     r = np.asarray(target_roots, dtype=complex)
     flat = r.reshape(-1, r.shape[-1])
@@ -146,16 +160,32 @@ def charpoly_coefficients(target_roots) -> np.ndarray:
     return np.array(out).reshape(r.shape[:-1] + (r.shape[-1] + 1,))
 
 
-def charpoly_denominators(coeffs) -> np.ndarray:
-    """Scales for relative coefficient errors: ``|c_k|``, floored at 1e-6 max_k |c_k|."""
+def charpoly_denominators(coeffs: Any) -> np.ndarray:
+    """Scales for relative coefficient errors: ``|c_k|``, floored at 1e-6 max_k |c_k|.
+
+    Args:
+        coeffs: coefficients (..., n + 1).
+
+    Returns:
+        The scales, the shape of ``coeffs``.
+    """
     c = np.abs(np.asarray(coeffs, dtype=float))
     floor = 1e-6 * np.max(c, axis=-1, keepdims=True)
     return np.maximum(c, floor)
 
 
-def charpoly_error(A_cl, target_coeffs, denominators):
-    """Relative errors (n,) of the characteristic polynomial of ``A_cl`` against the target's
-    coefficients (leading 1 excluded)."""
+def charpoly_error(A_cl: jax.Array, target_coeffs: jax.Array, denominators: jax.Array) -> jax.Array:
+    """Relative errors of the characteristic polynomial of ``A_cl`` against the target's
+    coefficients (leading 1 excluded).
+
+    Args:
+        A_cl: the closed-loop matrix (n, n).
+        target_coeffs: the target's coefficients (n + 1,).
+        denominators: their scales (:func:`charpoly_denominators`).
+
+    Returns:
+        The errors (n,).
+    """
     c = characteristic_polynomial(A_cl)
     return (c[..., 1:] - target_coeffs[..., 1:]) / denominators[..., 1:]
 
@@ -264,7 +294,15 @@ class Goal:
 
     @classmethod
     def from_knots(cls, knots: Sequence[float], **kw) -> Goal:
-        """A goal at speeds given in knots."""
+        """A goal at speeds given in knots.
+
+        Args:
+            knots: the speeds (kt).
+            **kw: the other fields of :class:`Goal`.
+
+        Returns:
+            The goal.
+        """
         return cls(speeds=[k * KNOT for k in np.atleast_1d(knots)], **kw)
 
     @property
@@ -439,11 +477,25 @@ def point_ok(point: ModelPoint) -> jax.Array:
     return point.converged & finite
 
 
-def point_report(point: ModelPoint, K, structure: GoalStructure, data, target_row=None):
+def point_report(
+    point: ModelPoint,
+    K: jax.Array,
+    structure: GoalStructure,
+    data: dict,
+    target_row: tuple | None = None,
+) -> PointReport:
     """Closed-loop roots, penalty and margins at one speed.
 
-    ``point`` the open-loop model, ``K`` (inputs, states) the gains, ``target_row`` the
-    ``(roots, coeffs, denominators)`` of this speed's targets (when the goal has targets).
+    Args:
+        point: the open-loop model.
+        K: the gains (inputs, states).
+        structure: the goal's structure.
+        data: the goal's traced numbers (:meth:`Goal.data`).
+        target_row: ``(roots, coeffs, denominators)`` of this speed's targets (when the goal
+            has targets).
+
+    Returns:
+        The speed's :class:`PointReport`.
     """
     ok = point_ok(point)
     n = point.A.shape[-1]
@@ -511,8 +563,18 @@ def point_report(point: ModelPoint, K, structure: GoalStructure, data, target_ro
     )
 
 
-def design_costs(space, design, structure: GoalStructure, data) -> jax.Array:
-    """Costs of the design itself: parameter weights on normalised values, gain magnitude."""
+def design_costs(space: Any, design: Any, structure: GoalStructure, data: dict) -> jax.Array:
+    """Costs of the design itself: parameter weights on normalised values, gain magnitude.
+
+    Args:
+        space: the :class:`optim.DesignSpace`.
+        design: one :class:`optim.Design`.
+        structure: the goal's structure.
+        data: the goal's traced numbers.
+
+    Returns:
+        The cost (scalar).
+    """
     total = jnp.zeros((), dtype=float)
     if structure.cost_paths:
         vals = space.param_values(design)

@@ -122,15 +122,30 @@ _ALIASES: dict[str, str] = {}
 
 
 def register_model(kind: ModelKind, *aliases: str) -> None:
-    """Make ``kind`` available by its name (and ``aliases``) to :func:`get_model`."""
+    """Make ``kind`` available by its name (and ``aliases``) to :func:`get_model`.
+
+    Args:
+        kind: the model kind.
+        *aliases: other names for it.
+    """
     _MODELS[kind.name] = kind
     for a in aliases:
         _ALIASES[a] = kind.name
 
 
 def get_model(name: str | ModelKind) -> ModelKind:
-    """The registered model kind ``name`` (``"longitudinal"``/``"lon"``, ``"lateral"``/``"lat"``,
-    ``"coupled"``, or one added with :func:`register_model`)."""
+    """A registered model kind by name.
+
+    Args:
+        name: ``"longitudinal"``/``"lon"``, ``"lateral"``/``"lat"``, ``"coupled"``, one added
+            with :func:`register_model`, or a :class:`ModelKind` (returned as it is).
+
+    Returns:
+        The :class:`ModelKind`.
+
+    Raises:
+        ValueError: for an unknown name (the message lists the known ones).
+    """
     if isinstance(name, ModelKind):
         return name
     key = _ALIASES.get(name, name)
@@ -141,7 +156,11 @@ def get_model(name: str | ModelKind) -> ModelKind:
 
 
 def model_names() -> list[str]:
-    """Names of the registered model kinds."""
+    """Names of the registered model kinds.
+
+    Returns:
+        The names, sorted.
+    """
     return sorted(_MODELS)
 
 

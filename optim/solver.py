@@ -181,11 +181,28 @@ def _points_fn(kind_name: str, paths: tuple[str, ...], jacobian: str) -> Callabl
 
 
 def model_points(
-    kind: ModelKind, space: DesignSpace, heli, design: Design, flights, jacobian="forward"
-):
-    """Open-loop :class:`ModelPoint` at every speed for ``design``'s helicopter;
-    differentiable in ``design`` (a speed whose model is unusable contributes zero gradient,
-    see :func:`_points_fn`)."""
+    kind: ModelKind,
+    space: DesignSpace,
+    heli: Helicopter,
+    design: Design,
+    flights: Any,
+    jacobian: str = "forward",
+) -> ModelPoint:
+    """The open-loop model at every speed for ``design``'s helicopter, differentiable in
+    ``design`` (a speed whose model is unusable contributes zero gradient, see
+    :func:`_points_fn`).
+
+    Args:
+        kind: the model kind.
+        space: the design space (which parameters vary).
+        heli: the helicopter.
+        design: one design.
+        flights: a batched :class:`jaxheli.Flight` (one per speed).
+        jacobian: ``"forward"`` or ``"reverse"``.
+
+    Returns:
+        A :class:`ModelPoint` batched over the speeds.
+    """
     f = _points_fn(kind.name, space.param_names, jacobian)
     return f(space.param_values(design), heli, flights)
 
@@ -197,9 +214,17 @@ def _hoisted_points_fn(kind_name: str) -> Callable:
 
 
 def open_loop(heli: Helicopter, goal: Goal) -> ModelPoint:
-    """The open-loop :class:`ModelPoint` of ``heli`` at each of the goal's speeds (the
-    solver's own compiled model function, so no extra compilation for a design without
-    helicopter parameters)."""
+    """The open-loop model of ``heli`` at each of the goal's speeds (the solver's own
+    compiled model function, so no extra compilation for a design without helicopter
+    parameters).
+
+    Args:
+        heli: the helicopter.
+        goal: the goal (model kind, speeds, density, climb angle).
+
+    Returns:
+        A :class:`ModelPoint` batched over the goal's speeds.
+    """
     return _hoisted_points_fn(get_model(goal.model).name)(heli, goal.flights())
 
 
@@ -212,11 +237,23 @@ class Aux(NamedTuple):
     user: jax.Array
 
 
-def make_objective(space: DesignSpace, structure: GoalStructure, jacobian: str = "forward"):
-    """``objective(design, heli, flights, data, points) -> (value, Aux)`` for one design.
+def make_objective(
+    space: DesignSpace, structure: GoalStructure, jacobian: str = "forward"
+) -> Callable:
+    """The objective of one design.
 
-    ``points`` is ``None`` when the model depends on the design (it is then trimmed for each
-    evaluation) or the precomputed :class:`ModelPoint` batch when it does not.
+    Args:
+        space: the design space.
+        structure: the goal's static structure.
+        jacobian: ``"forward"`` or ``"reverse"`` differentiation through the model.
+
+    Returns:
+        ``objective(design, heli, flights, data, points) -> (value, Aux)``; ``points`` is
+        ``None`` when the model depends on the design (it is then trimmed for each
+        evaluation) or the precomputed :class:`ModelPoint` batch when it does not.
+
+    Raises:
+        ValueError: for a design space and goal of different models.
     """
     kind = get_model(structure.model)
     if space.model != kind.name:
@@ -776,7 +813,15 @@ def _fingerprint(
 
 
 def save_checkpoint(path: Path, state: State, initial: Design, history: dict, meta: dict) -> None:
-    """The optimiser state, initial designs and history, atomically (one ``.npz`` file)."""
+    """Write the optimiser state, initial designs and history, atomically (one ``.npz``).
+
+    Args:
+        path: the file.
+        state: the per-start state.
+        initial: the initial designs.
+        history: per-step arrays by name.
+        meta: JSON-able metadata (fingerprint, step, version).
+    """
     leaves = jax.tree_util.tree_leaves(state)
     arrays = {f"state_{i:04d}": np.asarray(x) for i, x in enumerate(leaves)}
     arrays["initial_params"] = np.asarray(initial.params)
@@ -851,14 +896,22 @@ def _check_no_nan(path: Path, state: State, params, gains) -> None:
             raise CheckpointError(f"checkpoint {path} is damaged: NaN in {name} (start {start})")
 
 
-def load_checkpoint(path: Path, template: State):
-    """``(state, initial params, initial gains, history, meta)`` from :func:`save_checkpoint`.
+def load_checkpoint(path: str | Path, template: State) -> tuple:
+    """Read a checkpoint written by :func:`save_checkpoint`.
 
-    ``template`` is the run's initial state: the checkpoint's state must have its structure,
-    shapes and dtypes. Raises :class:`CheckpointError` (one line naming ``path``) for a file
-    that is missing, unreadable, empty, not an ``.npz`` archive, truncated or damaged, not
-    written by :func:`save_checkpoint` (or by another version of it), of a different state,
-    or holding NaN in what a resumed run would use (see :func:`_check_no_nan`).
+    Args:
+        path: the file.
+        template: the run's initial state: the checkpoint's state must have its structure,
+            shapes and dtypes.
+
+    Returns:
+        ``(state, initial params, initial gains, history, meta)``.
+
+    Raises:
+        CheckpointError: (one line naming ``path``) for a file that is missing, unreadable,
+            empty, not an ``.npz`` archive, truncated or damaged, not written by
+            :func:`save_checkpoint` (or by another version of it), of a different state, or
+            holding NaN in what a resumed run would use (see :func:`_check_no_nan`).
     """
     path = Path(path)
     z = _read_npz(path)
@@ -1292,11 +1345,26 @@ def batch_evaluator(
     optimizer: str | optax.GradientTransformation = "adam",
     jacobian: str = "forward",
 ) -> Callable[[Design], StepOut]:
-    """``f(designs) -> StepOut`` for batches of exactly ``n`` designs: value, gradient (raw
-    variables, a :class:`Design`), and the report of every speed, through the *solver's own*
-    compiled step (the one :func:`place_roots` uses with ``starts=n`` and the same
-    optimizer), so that evaluating a grid or finite differences costs no compilation of its
-    own. The optimiser update it also computes is discarded."""
+    """An evaluator of batches of designs through the *solver's own* compiled step (the one
+    :func:`place_roots` uses with ``starts=n`` and the same optimiser), so that evaluating a
+    grid or finite differences costs no compilation of its own. The optimiser update it also
+    computes is discarded.
+
+    Args:
+        heli: the helicopter.
+        space: the design space.
+        goal: the goal.
+        n: the batch size every call must have.
+        optimizer: as :class:`SolverConfig` (it selects the compiled step).
+        jacobian: ``"forward"`` or ``"reverse"``.
+
+    Returns:
+        ``f(designs) -> StepOut``: value, gradient (raw variables, a :class:`Design`) and the
+        report of every speed; ``f`` raises ``ValueError`` for a batch of another size.
+
+    Raises:
+        ValueError: for an unknown optimiser or Jacobian mode.
+    """
     config = SolverConfig(optimizer=optimizer, jacobian=jacobian)
     structure = goal.structure()
     data = goal.data()
@@ -1332,32 +1400,61 @@ def _evaluate_fn(space: DesignSpace, structure: GoalStructure):
 
 
 def evaluate(heli: Helicopter, design: Design, goal: Goal) -> list[Evaluation] | Evaluation:
-    """Objective, roots and margins of a design (or a batch: one :class:`Evaluation` each),
-    forward only (its own compilation, independent of the solver's)."""
+    """Objective, roots, margins and validity of a design, forward only (its own
+    compilation, independent of the solver's).
+
+    Args:
+        heli: the helicopter (the design's parameters replace its values).
+        design: one design or a batch.
+        goal: the goal.
+
+    Returns:
+        One :class:`Evaluation`, or a list (one per design of a batch).
+    """
     single = design.batch_size is None
     batch = Design(design.space, design.params[None], design.gains[None]) if single else design
     kind = get_model(goal.model)
     fn = _evaluate_fn(batch.space, goal.structure())
     value, aux = fn(batch, heli, goal.flights(), goal.data())
-    evals = [
-        Evaluation.from_aux(
-            jax.tree_util.tree_map(lambda x, i=i: x[i], aux), value[i], goal, kind.controls
-        )
-        for i in range(batch.batch_size)
-    ]
+    evals = []
+    for i in range(batch.batch_size):
+        one = jax.tree_util.tree_map(lambda x, i=i: x[i], aux)
+        ev = Evaluation.from_aux(one, value[i], goal, kind.controls)
+        ev.validity = _validity_codes(batch.space.helicopter(heli, batch[i]), goal, one)
+        evals.append(ev)
     return evals[0] if single else evals
 
 
 def objective_values(heli: Helicopter, design: Design, goal: Goal) -> np.ndarray:
-    """Objective of each design of a batch (S,) (forward only)."""
+    """Objective of each design of a batch (forward only).
+
+    Args:
+        heli: the helicopter.
+        design: a batch of S designs.
+        goal: the goal.
+
+    Returns:
+        The objectives (S,).
+    """
     fn = _evaluate_fn(design.space, goal.structure())
     value, _ = fn(design, heli, goal.flights(), goal.data())
     return np.asarray(value)
 
 
-def value_and_grad(heli: Helicopter, design: Design, goal: Goal, *, jacobian="forward"):
-    """``(value, gradient)`` of the objective at one design, gradient as a :class:`Design`
-    of raw variables (its own compilation)."""
+def value_and_grad(
+    heli: Helicopter, design: Design, goal: Goal, *, jacobian: str = "forward"
+) -> tuple[jax.Array, Design]:
+    """The objective and its gradient at one design (its own compilation).
+
+    Args:
+        heli: the helicopter.
+        design: one design.
+        goal: the goal.
+        jacobian: ``"forward"`` or ``"reverse"`` differentiation through the model.
+
+    Returns:
+        ``(value, gradient)``, the gradient a :class:`Design` of raw variables.
+    """
     fn = _vg_fn(design.space, goal.structure(), jacobian, design.space.n_params == 0)
     points = None
     if design.space.n_params == 0:
