@@ -10,7 +10,8 @@ Re <= -0.15 1/s and a small gain-magnitude cost:
 Each prints its gains and the closed-loop roots; the quasi-static flapping bound (roots below a
 third of gamma Omega / 16) is checked at every speed.
 
-Run: ``python -m optim.examples.autostabiliser`` (about 15-25 s).
+Run: ``python -m optim.examples.autostabiliser`` (about 40 s on a 2-core CPU, most of it
+compilation; longer when the machine is busy).
 """
 
 from __future__ import annotations

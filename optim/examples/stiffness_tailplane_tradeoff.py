@@ -13,7 +13,8 @@ stopped (the step budget, or early by its tolerance).
 The helicopter is an argument of the compiled step, not part of its structure, so each point of
 the curve reuses the one compilation: only the first optimisation pays for it.
 
-Run: ``python -m optim.examples.stiffness_tailplane_tradeoff`` (about 40 s).
+Run: ``python -m optim.examples.stiffness_tailplane_tradeoff`` (about a minute on a 2-core CPU,
+nearly all of it the first row's compilation; two minutes when the machine is busy).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import jaxheli  # noqa: E402
 import optim  # noqa: E402
 
 HUB_STIFFNESS = (4e4, 6e4, 9e4, 1.4e5, 2.2e5, 3.4e5)  # N m/rad per blade
+STEPS = 250  # step budget per optimisation
 
 
 def verdict(res: optim.Result, goal: optim.Goal, param: optim.Param, value: float) -> str:
@@ -61,16 +63,17 @@ def verdict(res: optim.Result, goal: optim.Goal, param: optim.Param, value: floa
     return text
 
 
-def stopped(res: optim.Result) -> str:
+def stopped(res: optim.Result, budget: int) -> str:
     """How the best start's optimiser stopped, in words."""
     info = res.starts[res.best_start]
-    how = {
-        "budget": "ran its whole step budget",
-        "ftol": "stopped early: no progress beyond ftol",
-        "gtol": "stopped early: gradient below gtol",
-        "not finite": "stopped early: non-finite objective",
-    }.get(info["status"], info["status"])
-    return f"optimiser {how} after {info['steps']} steps"
+    why = {
+        "ftol": "no progress beyond ftol",
+        "gtol": "gradient below gtol",
+        "not finite": "non-finite objective",
+    }.get(info["status"])
+    if info["steps"] < budget and why:
+        return f"optimiser stopped early after {info['steps']} of {budget} steps ({why})"
+    return f"optimiser used its whole {budget}-step budget"
 
 
 def main(stiffnesses=HUB_STIFFNESS) -> list[optim.Result]:
@@ -93,12 +96,13 @@ def main(stiffnesses=HUB_STIFFNESS) -> list[optim.Result]:
     for k in stiffnesses:
         heli = jaxheli.with_params(base, {"rotor.hub_stiffness": float(k)})
         t = time.perf_counter()
-        res = optim.place_roots(heli, space, goal, starts=3, steps=250, seed=0)
+        res = optim.place_roots(heli, space, goal, starts=3, steps=STEPS, seed=0)
         lb = float(heli.rotor.lambda_beta)
         value = res.values["tailplane.volume_ratio"]
+        words = f"{verdict(res, goal, vt, value)}; {stopped(res, STEPS)}"
         print(
             f"{k:>17.4g} {lb:>11.4f} {value:>8.4f} {float(res.helicopter.tailplane.area):>9.3f} "
-            f"{time.perf_counter() - t:>8.1f}  {verdict(res, goal, vt, value)}; {stopped(res)}"
+            f"{time.perf_counter() - t:>8.1f}  {words}"
         )
         results.append(res)
     print(f"\n(the first row includes compilation); total {time.perf_counter() - t0:.1f} s")

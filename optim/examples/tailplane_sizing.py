@@ -6,7 +6,8 @@ changing, MODEL.md 5) for which, with a fixed pitch autostabiliser ``B1 = 0.1 th
 >= 0.4 and real part <= -0.08 1/s from 40 to 140 kt. The tailplane cost (weight on V_T's place
 in its bounds) pulls it small; the root-region penalty pushes it up where the speed needs it.
 
-Run: ``python -m optim.examples.tailplane_sizing`` (about half a minute, mostly compilation).
+Run: ``python -m optim.examples.tailplane_sizing`` (about 80 s on a busy 2-core CPU, mostly
+compilation).
 """
 
 from __future__ import annotations
