@@ -19,6 +19,19 @@ derivatives and eigenvalues::
 Conventions: SI units, roots in 1/s, gains ``u = K x`` with ``A_cl = A + B K``; the model is the
 longitudinal one (state ``u, w, q, theta``; inputs ``B1, theta0``) unless ``model=`` names the
 lateral or coupled one (:mod:`optim.models`).
+
+Settings are grouped (:mod:`optim.settings`): :class:`Solver` (optimiser: ``"adam"``,
+``"lbfgs"`` or any ``optax.GradientTransformation``; learning rate, steps, Jacobian mode),
+:class:`Stopping` and :class:`Checkpointing`; each setting is also a keyword of
+:func:`place_roots` (``steps=``, ``ftol=``, ``checkpoint=``...).
+
+Any linear plant (:mod:`optim.plant`) goes where the helicopter goes: static output feedback
+``u = K y`` on a :class:`LinearPlant` (or a list of them, or a function
+``params -> (A, B[, C, D])``), minimising the closed-loop spectral abscissa::
+
+    plant = optim.LinearPlant(A, B, C)
+    result = optim.place_roots(plant, optim.OutputFeedback(), optim.SpectralAbscissa())
+    result.K, result.spectral_abscissa
 """
 
 from optim.design import GAIN_PRESETS, Design, DesignSpace, Gains, Param, stack

@@ -40,7 +40,7 @@ from jaxheli.eig import damping_ratio, natural_frequency, roots
 from jaxheli.objectives import smooth_spectral_abscissa
 from jaxheli.pytree import leaf, part, static
 from optim.design import _EDGE, Design, Param
-from optim.settings import Checkpointing, Solver, SolverConfig, Stopping, resolve
+from optim.settings import Checkpointing, Progress, Solver, SolverConfig, Stopping, resolve
 
 __all__ = [
     "LinearPlant",
@@ -966,8 +966,6 @@ def place_roots_plant(
         ValueError: for a checkpoint directory, settings given twice, or a bad plant or
             feedback.
     """
-    from optim.solver import Progress
-
     t_start = time.perf_counter()
     goal = SpectralAbscissa() if goal is None else goal
     if not isinstance(goal, SpectralAbscissa):

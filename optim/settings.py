@@ -18,13 +18,14 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import optax
 
 __all__ = [
     "KEYWORDS",
     "Checkpointing",
+    "Progress",
     "Solver",
     "SolverConfig",
     "Stopping",
@@ -324,3 +325,17 @@ def resolve(
         _merge(Stopping, stopping, "stopping", groups[Stopping]),
         _merge(Checkpointing, checkpointing, "checkpointing", groups[Checkpointing]),
     )
+
+
+class Progress(NamedTuple):
+    """Passed to the ``progress`` callback every ``check_every`` steps: the step reached,
+    the budget, the least objective so far, starts still running, starts whose current design
+    meets every check at every speed, and the wall time since the call began (s)."""
+
+    step: int
+    max_steps: int
+    best_value: float
+    active_starts: int
+    n_starts: int
+    feasible_starts: int
+    elapsed_s: float

@@ -65,7 +65,7 @@ from optim.goals import (
     point_report,
 )
 from optim.models import ModelKind, ModelPoint, get_model
-from optim.settings import Checkpointing, Solver, SolverConfig, Stopping, resolve
+from optim.settings import Checkpointing, Progress, Solver, SolverConfig, Stopping, resolve
 
 #: Stop reasons per start (``Result.starts[i]["status"]``).
 STATUS = {0: "running", 1: "ftol", 2: "gtol", 3: "budget", 4: "not finite"}
@@ -764,20 +764,6 @@ def _fmt_gain(v) -> str:
     if isinstance(v, list):
         return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
     return f"{v:.4g}"
-
-
-class Progress(NamedTuple):
-    """Passed to the ``progress`` callback every ``check_every`` steps: the step reached,
-    the budget, the least objective so far, starts still running, starts whose current design
-    meets every check at every speed, and the wall time since the call began (s)."""
-
-    step: int
-    max_steps: int
-    best_value: float
-    active_starts: int
-    n_starts: int
-    feasible_starts: int
-    elapsed_s: float
 
 
 # --------------------------------------------------------------------------- checkpoints
