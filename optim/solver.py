@@ -1063,9 +1063,10 @@ class _Loop:
     """The host loop: steps until the budget or until every start has stopped, keeping the
     history, writing checkpoints and calling ``progress``."""
 
-    def __init__(self, step, problem, solver, stopping, ckpt, fp, progress, t_start):
+    def __init__(self, step, problem, solver, stopping, ckpt, every, fp, progress, t_start):
         self.step, self.problem, self.solver, self.stopping = step, problem, solver, stopping
-        self.ckpt, self.fp, self.progress, self.t_start = ckpt, fp, progress, t_start
+        self.ckpt, self.ckpt_every, self.fp = ckpt, every, fp
+        self.progress, self.t_start = progress, t_start
         self.pending: list[StepOut] = []
 
     def flush(self, hist: dict) -> None:
@@ -1220,8 +1221,7 @@ def place_roots(
     first_step_s = time.perf_counter() - t_start
     heli0 = problem.space.helicopter(heli, problem.initial[0])
     before = _evaluation(problem, heli0, out0.aux, out0.value, 0)
-    loop = _Loop(step, problem, solver, stopping, ckpt, fp, progress, t_start)
-    loop.ckpt_every = checkpointing.every
+    loop = _Loop(step, problem, solver, stopping, ckpt, checkpointing.every, fp, progress, t_start)
     k = len(hist["value"])
     if k == 0:  # fresh run: the first step is already done
         state, k = new_state, 1
