@@ -563,8 +563,8 @@ class PlantSpace:
 class SpectralAbscissa:
     """Minimise the spectral abscissa ``max_i Re(lambda_i)`` (1/s) of the closed loops,
     the largest over every plant, plus ``gain_weight * sum(k^2)`` over the free gains (1/s per
-    squared gain unit; it keeps the optimum at finite gains where the abscissa only decreases
-    as gains grow).
+    squared gain unit, averaged over the gain sets of a schedule; it keeps the optimum at
+    finite gains where the abscissa only decreases as gains grow).
 
     Why annealing, the true objective and several starts: at a minimum of the spectral
     abscissa several roots (or a pair and a real root) share the largest real part, so the
@@ -577,7 +577,9 @@ class SpectralAbscissa:
     ``final_temperature`` at the last, the iterate kept is the best by the TRUE abscissa
     (computed at every step from the same roots, not the smoothed value), and the problem is
     not convex (the abscissa of ``A + B K C`` has several local minima), so ``starts`` random
-    starts run together (``vmap``) and the best is returned.
+    starts run together (``vmap``) and the best is returned. Where the minimum is a defective
+    multiple root (one eigenvector), the abscissa is not even Lipschitz there and the approach
+    is slow; a gain cost or more steps help.
 
     ``temperature``: the initial temperature (1/s); ``None``: a tenth of the largest
     ``|Re(lambda)|`` of the open loops (at least 1e-3 1/s). ``final_temperature``: ``None``:
@@ -711,7 +713,7 @@ def _objective(plants: _Plants, space: PlantSpace, goal: SpectralAbscissa):
         lam = roots(closed_loop(batch, K, plants.feedthrough))  # (plants, n)
         cost = jnp.zeros((), float)
         if goal.gain_weight and space.n_gains:
-            cost = goal.gain_weight * jnp.sum(space.gain_values(design) ** 2)
+            cost = goal.gain_weight * jnp.sum(space.gain_values(design) ** 2) / space.n_sched
         smooth = smooth_spectral_abscissa(lam.reshape(-1), t) + cost
         true = jnp.max(lam.real) + cost
         return smooth, true
@@ -841,6 +843,31 @@ class PlantResult:
     first_step_s: float
     config: SolverConfig
     settings: dict = dataclasses.field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """Plain data (JSON-able): gains, parameters, the closed loops' roots (``[re, im]``
+        pairs), abscissae, objective, settings and timings."""
+        return {
+            "format": "optim-plant-result",
+            "K": np.asarray(self.K).tolist(),
+            "gains": self.gains,
+            "values": self.values,
+            "closed_loop_formula": "A + B K (I - D K)^-1 C" if self.feedthrough else "A + B K C",
+            "roots": [[[float(z.real), float(z.imag)] for z in row] for row in self.roots],
+            "abscissa": [float(a) for a in self.abscissa],
+            "spectral_abscissa": self.spectral_abscissa,
+            "objective": self.objective,
+            "initial_objective": self.initial_objective,
+            "open_loop_abscissa": self.open_loop_abscissa,
+            "goal": dataclasses.asdict(self.goal),
+            "solver": dict(self.config.to_dict(), **self.settings),
+            "best_start": self.best_start,
+            "starts": self.starts,
+            "steps": self.steps,
+            "temperatures": list(self.temperatures),
+            "wall_time_s": self.wall_time_s,
+            "first_step_s": self.first_step_s,
+        }
 
     def summary(self) -> str:
         """Human-readable report: the objective, the gains, each plant's closed-loop roots.
@@ -1038,6 +1065,11 @@ def place_roots_plant(
                          n_starts, seed, spread, t_start, first_step_s)  # fmt: skip
 
 
+def _gain_cost(goal: SpectralAbscissa, space: PlantSpace, design: Design) -> float:
+    k = np.asarray(space.gain_values(design))
+    return goal.gain_weight * float(np.sum(k**2)) / space.n_sched
+
+
 def _zero_gains(space: PlantSpace, design: Design) -> Design:
     """``design`` with every free gain at zero (the open loop, fixed gains aside)."""
     k = np.zeros((space.n_sched, space.n_gains))
@@ -1053,11 +1085,11 @@ def _plant_result(plants, space, goal, initial, state, history, k, temps, solver
     alpha = lam.real.max(axis=-1)
     cost = 0.0
     if goal.gain_weight and space.n_gains:
-        cost = goal.gain_weight * float(np.sum(np.asarray(space.gain_values(best)) ** 2))
+        cost = _gain_cost(goal, space, best)
     _, lam0, _ = _numpy_loop(plants, space, initial[0])
     cost0 = 0.0
     if goal.gain_weight and space.n_gains:
-        cost0 = goal.gain_weight * float(np.sum(np.asarray(space.gain_values(initial[0])) ** 2))
+        cost0 = _gain_cost(goal, space, initial[0])
     _, lam_open, _ = _numpy_loop(plants, space, _zero_gains(space, initial[0]))
     desc = space.describe(best)
     K = np.asarray(desc["K"])

@@ -16,6 +16,8 @@ the largest real part. The reference is scipy's Nelder-Mead from many starts, co
 
 from __future__ import annotations
 
+import json
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -123,6 +125,7 @@ def test_arrays_gain_matrix_closes_the_loop_exactly(he1_run):
     # a plant has no trim, control margins or flapping bound: never reported as such
     text = res.summary()
     assert "flapping" not in text and "outside" not in text and "A + B K C" in text
+    assert json.loads(json.dumps(res.to_dict()))["K"] == res.K.tolist()
 
 
 def test_list_of_plants_one_gain_set_and_scheduled():
