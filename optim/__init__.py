@@ -19,18 +19,39 @@ derivatives and eigenvalues::
 Conventions: SI units, roots in 1/s, gains ``u = K x`` with ``A_cl = A + B K``; the model is the
 longitudinal one (state ``u, w, q, theta``; inputs ``B1, theta0``) unless ``model=`` names the
 lateral or coupled one (:mod:`optim.models`).
+
+Settings are grouped (:mod:`optim.settings`): :class:`Solver` (optimiser: ``"adam"``,
+``"lbfgs"`` or any ``optax.GradientTransformation``; learning rate, steps, Jacobian mode),
+:class:`Stopping` and :class:`Checkpointing`; each setting is also a keyword of
+:func:`place_roots` (``steps=``, ``ftol=``, ``checkpoint=``...).
+
+Any linear plant (:mod:`optim.plant`) goes where the helicopter goes: static output feedback
+``u = K y`` on a :class:`LinearPlant` (or a list of them, or a function
+``params -> (A, B[, C, D])``), minimising the closed-loop spectral abscissa::
+
+    plant = optim.LinearPlant(A, B, C)
+    result = optim.place_roots(plant, optim.OutputFeedback(), optim.SpectralAbscissa())
+    result.K, result.spectral_abscissa
 """
 
 from optim.design import GAIN_PRESETS, Design, DesignSpace, Gains, Param, stack
 from optim.goals import DEFAULT_CONTROL_LIMITS, Goal
 from optim.models import ModelKind, ModelPoint, get_model, model_names, register_model
+from optim.plant import (
+    LinearPlant,
+    OutputFeedback,
+    PlantResult,
+    PlantSpace,
+    SpectralAbscissa,
+    closed_loop,
+)
+from optim.settings import Checkpointing, Solver, SolverConfig, Stopping
 from optim.solver import (
     CheckpointError,
     CheckpointWarning,
     Evaluation,
     Progress,
     Result,
-    SolverConfig,
     batch_evaluator,
     evaluate,
     load_checkpoint,
@@ -42,6 +63,7 @@ from optim.solver import (
 
 __all__ = [
     "CheckpointError",
+    "Checkpointing",
     "CheckpointWarning",
     "DEFAULT_CONTROL_LIMITS",
     "GAIN_PRESETS",
@@ -50,12 +72,20 @@ __all__ = [
     "Evaluation",
     "Gains",
     "Goal",
+    "LinearPlant",
+    "OutputFeedback",
+    "PlantResult",
+    "PlantSpace",
+    "SpectralAbscissa",
+    "closed_loop",
     "ModelKind",
     "ModelPoint",
     "Param",
     "Progress",
     "Result",
+    "Solver",
     "SolverConfig",
+    "Stopping",
     "batch_evaluator",
     "evaluate",
     "get_model",

@@ -85,20 +85,67 @@ class ModelKind:
         )
 
 
+#: SI unit of each state name the registered models use (inputs are control angles, rad).
+STATE_UNITS: dict[str, str] = {
+    "u": "m/s",
+    "v": "m/s",
+    "w": "m/s",
+    "p": "rad/s",
+    "q": "rad/s",
+    "r": "rad/s",
+    "theta": "rad",
+    "phi": "rad",
+    "psi": "rad",
+}
+
+
+def gain_unit(input_unit: str, state_unit: str) -> str:
+    """The unit of a gain from a state to an input, e.g. ``rad/rad``, ``rad/(m/s)``,
+    ``rad/(rad/s)`` (which is ``s``).
+
+    Args:
+        input_unit: the input's unit (``rad``).
+        state_unit: the state's unit (``m/s``, ``rad``, ``rad/s``; ``-`` for none).
+
+    Returns:
+        The unit as text.
+    """
+    if state_unit in ("-", ""):
+        return input_unit
+    if "/" in state_unit:
+        return f"{input_unit}/({state_unit})"
+    return f"{input_unit}/{state_unit}"
+
+
 _MODELS: dict[str, ModelKind] = {}
 _ALIASES: dict[str, str] = {}
 
 
 def register_model(kind: ModelKind, *aliases: str) -> None:
-    """Make ``kind`` available by its name (and ``aliases``) to :func:`get_model`."""
+    """Make ``kind`` available by its name (and ``aliases``) to :func:`get_model`.
+
+    Args:
+        kind: the model kind.
+        *aliases: other names for it.
+    """
     _MODELS[kind.name] = kind
     for a in aliases:
         _ALIASES[a] = kind.name
 
 
 def get_model(name: str | ModelKind) -> ModelKind:
-    """The registered model kind ``name`` (``"longitudinal"``/``"lon"``, ``"lateral"``/``"lat"``,
-    ``"coupled"``, or one added with :func:`register_model`)."""
+    """A registered model kind by name.
+
+    Args:
+        name: ``"longitudinal"``/``"lon"``, ``"lateral"``/``"lat"``, ``"coupled"``, one added
+            with :func:`register_model`, or a :class:`ModelKind` (returned as it is).
+
+    Returns:
+        The :class:`ModelKind`.
+
+    Raises:
+        ValueError: for an unknown name (the message lists the known ones).
+    """
     if isinstance(name, ModelKind):
         return name
     key = _ALIASES.get(name, name)
@@ -109,7 +156,11 @@ def get_model(name: str | ModelKind) -> ModelKind:
 
 
 def model_names() -> list[str]:
-    """Names of the registered model kinds."""
+    """Names of the registered model kinds.
+
+    Returns:
+        The names, sorted.
+    """
     return sorted(_MODELS)
 
 
