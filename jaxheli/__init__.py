@@ -15,6 +15,11 @@ what designers read from them), :mod:`jaxheli.sweeps`; beside them :mod:`jaxheli
 needs; each package lists the rest.
 """
 
+import sys as _sys
+
+if _sys.version_info < (3, 12):  # noqa: UP036 - first, so older Pythons get this line
+    raise ImportError(f"jaxheli needs Python 3.12 or newer, this is {_sys.version.split()[0]}")
+
 from jaxheli import eig as eig
 from jaxheli import io as io
 from jaxheli import linear as linear

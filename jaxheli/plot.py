@@ -36,12 +36,27 @@ FORMATS = (".png", ".svg", ".pdf")
 METRICS = ("abscissa", "damping")
 
 
+def install_hint(extra: str = "plot") -> str:
+    """The command that installs the ``extra`` dependencies: ``pip install -e ".[plot]"`` in
+    the source folder when jaxheli runs from a source checkout (a ``pyproject.toml`` beside
+    the package), ``pip install 'jaxheli[plot]'`` otherwise."""
+    root = Path(__file__).resolve().parents[1]
+    pyproject = root / "pyproject.toml"
+    try:
+        source = pyproject.is_file() and 'name = "jaxheli"' in pyproject.read_text()
+    except OSError:
+        source = False
+    if source:
+        return f'pip install -e ".[{extra}]" (in {root})'
+    return f"pip install 'jaxheli[{extra}]'"
+
+
 def _mpl():
     try:
         import matplotlib
         from matplotlib.figure import Figure
     except ImportError:
-        raise ImportError("jaxheli.plot needs matplotlib: pip install 'jaxheli[plot]'") from None
+        raise ImportError(f"jaxheli.plot needs matplotlib: {install_hint()}") from None
     return matplotlib, Figure
 
 

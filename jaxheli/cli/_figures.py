@@ -93,7 +93,9 @@ def need_matplotlib() -> None:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise InputError("drawing needs matplotlib: pip install 'jaxheli[plot]'") from None
+        from jaxheli.plot import install_hint
+
+        raise InputError(f"drawing needs matplotlib: {install_hint()}") from None
 
 
 def model_fn(model: str):
