@@ -14,13 +14,17 @@ bypasses ``__init__``: validation belongs to user input, not to JAX's internal p
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from typing import Any
 
 import jax
 import numpy as np
 
 __all__ = [
+    "bounds_text",
     "check_value",
+    "field_lines",
+    "fields_doc",
     "is_concrete",
     "key_name",
     "leaf",
@@ -61,6 +65,69 @@ def range_text(meta: dict) -> str:
     unit = meta.get("unit", "")
     text = " and ".join(parts) if parts else "finite"
     return f"{text} {unit}".strip() if parts else "finite"
+
+
+def bounds_text(meta: dict) -> str:
+    """The allowed range of a leaf without its unit: ``"> 0 and < 50"``, or ``"any finite"``."""
+    parts = [
+        f"{sym} {meta[key]:g}"
+        for key, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
+        if meta.get(key) is not None
+    ]
+    return " and ".join(parts) if parts else "any finite"
+
+
+def _default_text(f: dataclasses.Field) -> str | None:
+    """The default of a field as text, None where it has none (the field is required)."""
+    if f.default is not dataclasses.MISSING:
+        d = f.default
+        return f"{d:g}" if isinstance(d, float) else repr(d)
+    if f.default_factory is not dataclasses.MISSING:  # pragma: no cover - parts use none
+        return "(built)"
+    return None
+
+
+def field_lines(cls: type) -> list[dict]:
+    """What a user needs to know of each field of the part class ``cls``, from its metadata:
+    dicts with ``name``, ``kind`` (``"leaf"``, ``"static"`` or ``"part"``), ``unit``,
+    ``range`` (text), ``default`` (text, None where required) and ``doc``."""
+    out = []
+    for f in dataclasses.fields(cls):
+        meta = f.metadata
+        default = _default_text(f)
+        if meta.get("static", False):
+            choices = meta.get("choices")
+            rng = "one of " + ", ".join(repr(c) for c in choices) if choices else "any"
+            out.append({"name": f.name, "kind": "static", "unit": "", "range": rng,
+                        "default": default, "doc": meta.get("doc", "")})  # fmt: skip
+        elif "unit" in meta:
+            out.append({"name": f.name, "kind": "leaf", "unit": meta["unit"],
+                        "range": bounds_text(meta), "default": default,
+                        "doc": meta.get("doc", "")})  # fmt: skip
+        else:
+            typ = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+            doc = f"the {typ} part ([{f.name}] in TOML)"
+            out.append({"name": f.name, "kind": "part", "unit": "", "range": "",
+                        "default": default, "doc": doc})  # fmt: skip
+    return out
+
+
+def fields_doc(cls: type) -> str:
+    """The ``Fields`` section that :func:`part` appends to a part's docstring: each field
+    with its unit, allowed range and default (or "required"), then its meaning."""
+    lines = ["Fields (unit; allowed range; default):", ""]
+    for item in field_lines(cls):
+        default = "required" if item["default"] is None else f"default {item['default']}"
+        if item["kind"] == "leaf":
+            unit = "dimensionless (-)" if item["unit"] == "-" else item["unit"]
+            head = f"{unit}; {item['range']}; {default}"
+        elif item["kind"] == "static":
+            head = f"static (a change recompiles); {item['range']}; {default}"
+        else:
+            head = f"part; {default}"
+        lines.append(f"    {item['name']} : {head}")
+        lines.append(f"        {item['doc']}")
+    return "\n".join(lines)
 
 
 def is_concrete(value: Any) -> bool:
@@ -172,6 +239,9 @@ def part(section: str):
             return f"{cls.__name__}({', '.join(items)})"
 
         cls.__repr__ = __repr__
+        # Rendered from the field metadata, so help() cannot drift from the checks.
+        head = inspect.cleandoc(cls.__doc__ or cls.__name__)
+        cls.__doc__ = f"{head}\n\n{fields_doc(cls)}\n"
         return cls
 
     return wrap

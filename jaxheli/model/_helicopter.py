@@ -81,7 +81,7 @@ class Rotor:
     shaft_tilt: float = leaf(
         "rad", "forward tilt of the shaft from body -z", default=0.0, ge=-0.35, le=0.35
     )
-    blades: int = static("number of blades b", default=4)
+    blades: int = static("number of blades b (an integer >= 2)", default=4)
     direction: int = static(
         "+1: anticlockwise seen from above (US); -1: clockwise", default=1, choices=(1, -1)
     )
