@@ -182,12 +182,177 @@ def param_label(path: str) -> str:
 
 
 # ------------------------------------------------------------------------------- drawing
+#: Preferred colour of each mode name, so that a mode keeps its colour from figure to figure;
+#: a name not here (or whose colour is taken) gets the next free one of :data:`SPARE_COLORS`.
+MODE_COLORS = {
+    "phugoid": "C0",
+    "hover oscillation": "C9",
+    "phugoid (aperiodic)": "C4",
+    "short period": "C2",
+    "heave subsidence": "C1",
+    "heave divergence": "C6",
+    "pitch subsidence": "C3",
+    "pitch divergence": "C5",
+    "Dutch roll": "C0",
+    "lateral hover oscillation": "C9",
+    "roll subsidence": "C3",
+    "roll divergence": "C5",
+    "spiral": "C1",
+    "yaw subsidence": "C2",
+    "yaw divergence": "C6",
+    "heading": "C7",
+}
+SPARE_COLORS = ("C0", "C1", "C2", "C3", "C4", "C5", "C6", "C8", "C9", "#8c6d31", "#393b79",
+                "#637939", "#7b4173", "#843c39", "#17becf", "#bcbd22")  # fmt: skip
+#: How invalid points are drawn (failed trims, points outside jaxheli.validity): hollow grey.
+INVALID_STYLE = {"marker": "o", "ls": "none", "mfc": "none", "mec": "0.55", "mew": 1.0, "ms": 5}
+INVALID_LABEL = "invalid point (not drawn as a result)"
+#: Offsets (points) and alignments a speed label tries, nearest first; a label that fits none
+#: of them without overlapping another label is left out (its dot stays).
+_LABEL_SPOTS = tuple(
+    (r * dx, r * dy, ha, va)
+    for r in (4, 10)
+    for dx, dy, ha, va in (
+        (1, 1, "left", "bottom"), (1, -1, "left", "top"), (-1, 1, "right", "bottom"),
+        (-1, -1, "right", "top"), (1, 0, "left", "center"), (-1, 0, "right", "center"),
+        (0, 1, "center", "bottom"), (0, -1, "center", "top"),
+    )
+)  # fmt: skip
+
+
+def mode_colors(names) -> dict[str, str]:
+    """A colour for each distinct name in ``names`` (any nesting; ``None`` skipped), in order
+    of first appearance: the :data:`MODE_COLORS` one where free, else a spare."""
+    flat = [n for n in np.ravel(np.asarray(names, dtype=object)) if n]
+    out: dict[str, str] = {}
+    for n in dict.fromkeys(flat):
+        want = MODE_COLORS.get(n)
+        if want is None or want in out.values():
+            want = next((c for c in SPARE_COLORS if c not in out.values()), "0.3")
+        out[n] = want
+    return out
+
+
+def pair_names(tr) -> np.ndarray:
+    """Names ``"mode 1"``, ``"mode 2"``... for the tracked columns of ``tr`` where no mode
+    names are known: the two members of a conjugate pair (columns whose roots are each
+    other's conjugates at most steps) share one. ``(steps, n)`` object array."""
+    tr = np.asarray(tr, complex)
+    n = tr.shape[1]
+    label = [-1] * n
+    k = 0
+    for j in range(n):
+        if label[j] >= 0:
+            continue
+        label[j] = k
+        for i in range(j + 1, n):
+            if label[i] >= 0:
+                continue
+            ok = np.isfinite(tr[:, j]) & np.isfinite(tr[:, i])
+            scale = np.abs(tr[ok, j]) + 1e-300
+            if ok.any() and np.mean(np.abs(tr[ok, i] - np.conj(tr[ok, j])) <= 1e-9 * scale) > 0.5:
+                label[i] = k
+                break
+        k += 1
+    names = np.array([f"mode {label[j] + 1}" for j in range(n)], dtype=object)
+    out = np.empty(tr.shape, dtype=object)
+    out[:] = names[None, :]
+    out[~np.isfinite(tr)] = None
+    return out
+
+
+def mode_names_along(tr, A, state_names, speeds, scale=None) -> np.ndarray | None:
+    """The mode name of every tracked root: ``(steps, n)`` object array from
+    :func:`mode_labels` at each step (``A[k]`` the state matrix there, ``speeds[k]`` m/s),
+    ``None`` where a step is not finite; None when the names are not available. ``scale``
+    (per step): ``tr[k] / scale[k]`` are the roots of ``A[k]`` (``t_hat`` for
+    non-dimensional roots)."""
+    tr = np.asarray(tr, complex)
+    out = np.empty(tr.shape, dtype=object)
+    any_named = False
+    for k in range(tr.shape[0]):
+        if not np.all(np.isfinite(tr[k])):
+            continue
+        row = tr[k] if scale is None else tr[k] / np.asarray(scale)[k]
+        names = mode_labels(row, A[k], state_names, speeds[k])
+        if names is None:
+            return None
+        out[k] = names
+        any_named = True
+    return _steady_names(tr, out) if any_named else None
+
+
+def _steady_names(tr, names):
+    """One name for each stretch of a track that stays of one kind (a member of a complex
+    pair, or real): the stretch's most frequent name. A mode keeps its name where the naming
+    rules waver along a continuous track; it changes where the root does change kind (a pair
+    splitting into two real roots)."""
+    out = names.copy()
+    scale = np.nanmax(np.abs(tr)) if np.isfinite(tr).any() else 1.0
+    complex_ = np.abs(tr.imag) > 1e-9 * scale
+    for j in range(tr.shape[1]):
+        kind = np.where(np.isfinite(tr[:, j]), complex_[:, j].astype(int), -1)
+        start = 0
+        for k in range(1, len(kind) + 1):
+            if k == len(kind) or kind[k] != kind[start]:
+                if kind[start] >= 0:
+                    seg = [n for n in names[start:k, j] if n]
+                    if seg:
+                        out[start:k, j] = max(dict.fromkeys(seg), key=seg.count)
+                start = k
+    return out
+
+
 def _style_axes(ax, xlabel, ylabel):
-    ax.axhline(0.0, color="0.3", lw=0.8)
-    ax.axvline(0.0, color="0.3", lw=0.8)
+    for line in (ax.axhline(0.0, color="0.3", lw=0.8), ax.axvline(0.0, color="0.3", lw=0.8)):
+        line.set_gid("reference")  # axes lines, not data: no legend entry
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, color="0.9", lw=0.6)
+
+
+def _runs(names_col):
+    """``(start, stop, name)`` of the runs of equal names in one tracked column (stop
+    exclusive; ``None`` names end a run and start none)."""
+    out, start = [], None
+    for k, n in enumerate([*names_col, None]):
+        if start is not None and n != names_col[start]:
+            out.append((start, k, names_col[start]))
+            start = None
+        if start is None and n is not None and k < len(names_col):
+            start = k
+    return out
+
+
+def _draw_named(ax, x, y, names_col, colors, **kw):
+    """Plot ``y`` against ``x`` in runs coloured by the name at each point; a run is joined
+    to the next point so that the line stays whole where the name changes."""
+    lines = []
+    for start, stop, name in _runs(list(names_col)):
+        end = min(stop + 1, len(x)) if stop < len(x) and names_col[stop] is not None else stop
+        (line,) = ax.plot(x[start:end], y[start:end], color=colors[name], **kw)
+        line.set_gid(name)
+        lines.append(line)
+    return lines
+
+
+def _legend(target, entries, **kw):
+    """A legend with one entry per ``(label, line style dict)`` (proxy lines, so a mode drawn
+    in many pieces is listed once)."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], **style, label=label) for label, style in entries.items()]
+    return target.legend(handles=handles, **kw)
+
+
+def _mark_invalid(ax, xs, ys):
+    xs, ys = np.ravel(xs), np.ravel(ys)
+    ok = np.isfinite(xs) & np.isfinite(ys)
+    if ok.any():
+        (line,) = ax.plot(xs[ok], ys[ok], **INVALID_STYLE, zorder=3)
+        line.set_gid("invalid")
+        return True
+    return False
 
 
 def root_locus(
@@ -195,36 +360,72 @@ def root_locus(
     lam,
     values,
     *,
+    names=None,
+    colors=None,
     label_values=None,
     label_format: str = "{:g}",
     color=None,
     name: str | None = None,
     track: bool = True,
-    xlabel: str = r"$\lambda_{re}$",
-    ylabel: str = r"$\lambda_{im}$",
+    valid=None,
+    xlabel: str = r"Re $\lambda$ (1/s)",
+    ylabel: str = r"Im $\lambda$ (rad/s)",
+    place: bool = True,
+    label_columns=None,
 ):
     """Draw a root locus on ``ax`` in the style of Bramwell's Fig. 5.12.
 
-    ``lam``: roots ``(steps, n)`` along the swept ``values`` ``(steps,)``; each mode is drawn
-    as a line (tracked with :func:`track_roots` unless ``track=False``), with dots and text
-    labels at ``label_values`` (default: the first, last and a few between), labelled with
-    ``label_format``. Only roots in the upper half plane (and real roots) are labelled, so a
-    conjugate pair gets one label. Returns the tracked roots.
+    Args:
+        ax: matplotlib axes.
+        lam: roots ``(steps, n)`` along the swept ``values`` ``(steps,)``.
+        names: the mode name of each root (``(steps, n)``, :func:`mode_names_along`) or of
+            each column (``(n,)``); None: ``"mode k"`` (:func:`pair_names`). Each mode is
+            drawn in one colour (``colors``: name -> colour, default :func:`mode_colors`), both
+            members of a conjugate pair alike, and a column changes colour where its mode
+            changes (a pair splitting into two real roots).
+        color, name: draw every root in ``color`` under the one legend name ``name`` instead
+            (one configuration of several in a figure).
+        label_values: the swept values whose points get a dot and a text label (default:
+            the first, last and three between), formatted with ``label_format``; only roots
+            in the upper half plane (and real roots) are labelled, one label a pair. Labels
+            never overlap: one that finds no free spot near its dot is left out.
+        track: reorder the columns with :func:`track_roots` first (False: ``lam`` is
+            tracked).
+        valid: boolean ``(steps,)``; the roots of invalid steps are drawn as hollow grey
+            markers (:data:`INVALID_STYLE`) and left out of the lines.
+        place: place the labels now (False: the caller calls :func:`place_labels` once the
+            figure is laid out).
+        label_columns: boolean ``(n,)``: label only these columns (default all).
+
+    Returns:
+        The tracked roots (invalid steps NaN).
     """
     lam = np.asarray(lam, dtype=complex)
     values = np.asarray(values, dtype=float)
     if lam.ndim != 2 or lam.shape[0] != values.shape[0]:
         raise ValueError(f"root_locus: roots {lam.shape} do not match values {values.shape}")
-    tr = track_roots(lam) if track else lam
+    valid = np.ones(len(values), bool) if valid is None else np.asarray(valid, bool)
+    lam_ok = np.where(valid[:, None], lam, np.nan)
+    tr = track_roots(lam_ok) if track else lam_ok
+    if color is not None:
+        names = np.full(tr.shape, name or "roots", dtype=object)
+        colors = {name or "roots": color}
+    elif names is None:
+        names = pair_names(tr)
+    names = np.asarray(names, dtype=object)
+    if names.ndim == 1:
+        names = np.broadcast_to(names[None, :], tr.shape).copy()
+    names = np.where(np.isfinite(tr), names, None)
+    colors = colors or mode_colors(names)
+    for j in range(tr.shape[1]):
+        _draw_named(ax, tr[:, j].real, tr[:, j].imag, names[:, j], colors, ls="-", lw=1.4)
+    if not valid.all():
+        _mark_invalid(ax, lam[~valid].real, lam[~valid].imag)
     if label_values is None:
         label_values = values[np.unique(np.linspace(0, len(values) - 1, 5).round().astype(int))]
-    colors = [color or f"C{j % 10}" for j in range(tr.shape[1])]
-    for j in range(tr.shape[1]):
-        (line,) = ax.plot(tr[:, j].real, tr[:, j].imag, "-", color=colors[j], lw=1.4)
-        if name is not None and j == 0:
-            line.set_label(name)
     finite_im = tr.imag[np.isfinite(tr.imag)]
     span = max(float(np.ptp(finite_im)) if finite_im.size else 0.0, 1e-12)
+    requests = getattr(ax, "_jaxheli_labels", [])
     for v in label_values:
         hit = np.flatnonzero(np.isclose(values, v, rtol=1e-9, atol=1e-12))
         if not hit.size:
@@ -232,61 +433,142 @@ def root_locus(
         for j, z in enumerate(tr[hit[0]]):
             if not np.isfinite(z):
                 continue
-            ax.plot(z.real, z.imag, "o", color=colors[j], ms=3.5)
-            if z.imag < -1e-12:
+            c = colors[names[hit[0], j]]
+            (dot,) = ax.plot(z.real, z.imag, "o", color=c, ms=3.5)
+            dot.set_gid(names[hit[0], j])
+            if z.imag < -1e-9 * span or (label_columns is not None and not label_columns[j]):
                 continue
-            ax.annotate(
-                label_format.format(v),
-                (z.real, z.imag),
-                xytext=(3, 3 if z.imag > 1e-3 * span else -9),
-                textcoords="offset points",
-                fontsize=7,
-                color=colors[j],
-            )
+            requests.append((z.real, z.imag, label_format.format(v), c))
+    ax._jaxheli_labels = requests
     _style_axes(ax, xlabel, ylabel)
+    if place:
+        place_labels(ax.figure)
     return tr
 
 
-def _upper_branches(tr):
-    """Indices of the tracked branches to draw once: all but the lower member of a pair."""
-    keep = []
-    for j in range(tr.shape[1]):
-        im = tr[:, j].imag
-        im = im[np.isfinite(im)]
-        if not im.size or np.mean(im >= -1e-12) >= 0.5:
-            keep.append(j)
-    return keep
+def _renderer(fig):
+    if not hasattr(fig.canvas, "get_renderer"):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        FigureCanvasAgg(fig)
+    fig.canvas.draw()
+    return fig.canvas.get_renderer()
 
 
-def damping_frequency(axes, lam, x, *, xlabel: str = "speed (kt)", tracked=False, names=None):
+def place_labels(fig) -> list:
+    """Place the point labels :func:`root_locus` queued on the axes of ``fig``, now that the
+    figure is laid out: each tries the spots of :data:`_LABEL_SPOTS` around its dot, nearest
+    first, and takes the first inside the axes that overlaps no label placed before it; a
+    label with no such spot is left out. Returns the placed text artists."""
+    every = [a for ax in fig.axes for a in (ax, *ax.child_axes)]
+    pending = [ax for ax in every if getattr(ax, "_jaxheli_labels", None)]
+    if not pending:
+        return []
+    renderer = _renderer(fig)
+    placed = []
+    for ax in pending:
+        frame = ax.get_window_extent(renderer)
+        taken = [t.get_window_extent(renderer) for t in getattr(ax, "_jaxheli_texts", [])]
+        # an inset hides what is under it, with its tick labels
+        taken += [c.get_tightbbox(renderer) for c in ax.child_axes]
+        # and a label must not cover another point's dot
+        from matplotlib.transforms import Bbox
+
+        dots = ax.transData.transform([(x, y) for x, y, *_ in ax._jaxheli_labels])
+        r = 2.5 * fig.dpi / 72.0
+        obstacles = [Bbox([[dx - r, dy - r], [dx + r, dy + r]]) for dx, dy in dots]
+        texts = []
+        for x, y, text, c in ax._jaxheli_labels:
+            for dx, dy, ha, va in _LABEL_SPOTS:
+                t = ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points",
+                                ha=ha, va=va, fontsize=7, color=c)  # fmt: skip
+                t.set_in_layout(False)  # labels must not move the axes they were fitted in
+                box = t.get_window_extent(renderer).expanded(1.05, 1.1)
+                inside = (box.x0 >= frame.x0 and box.x1 <= frame.x1 and box.y0 >= frame.y0
+                          and box.y1 <= frame.y1)  # fmt: skip
+                if inside and not any(box.overlaps(b) for b in (*taken, *obstacles)):
+                    taken.append(box)
+                    texts.append(t)
+                    break
+                t.remove()
+        ax._jaxheli_labels = []
+        ax._jaxheli_texts = getattr(ax, "_jaxheli_texts", []) + texts
+        placed += texts
+    return placed
+
+
+def damping_frequency(
+    axes,
+    lam,
+    x,
+    *,
+    xlabel: str = "speed (kt)",
+    tracked=False,
+    names=None,
+    colors=None,
+    valid=None,
+    time_unit: str = "s",
+):
     """Damping ratio (``axes[0]``) and natural frequency (``axes[1]``) of each mode against
-    ``x``. A conjugate pair is drawn once; ``names`` (one per column of the tracked roots) label
-    the modes in the legend."""
+    ``x``.
+
+    Args:
+        axes: two matplotlib axes.
+        lam: roots ``(steps, n)`` (1/``time_unit``); ``tracked``: already tracked.
+        x: the swept values ``(steps,)``, labelled ``xlabel``.
+        names, colors: as for :func:`root_locus`; a conjugate pair is drawn once.
+        valid: boolean ``(steps,)``; invalid steps are drawn as hollow grey markers.
+        time_unit: ``"s"``, or ``"tau"`` for non-dimensional roots (frequency per ``t_hat``).
+
+    Returns:
+        The tracked roots.
+    """
     lam = np.asarray(lam, dtype=complex)
-    tr = lam if tracked else track_roots(lam)
     x = np.asarray(x, dtype=float)
+    valid = np.ones(len(x), bool) if valid is None else np.asarray(valid, bool)
+    lam_ok = np.where(valid[:, None], lam, np.nan)
+    tr = lam_ok if tracked else track_roots(lam_ok)
+    if names is None:
+        names = pair_names(tr)
+    names = np.asarray(names, dtype=object)
+    if names.ndim == 1:
+        names = np.broadcast_to(names[None, :], tr.shape).copy()
+    scale = np.nanmax(np.abs(tr)) if np.isfinite(tr).any() else 1.0
+    # the lower member of a pair repeats the upper one's damping and frequency: not drawn
+    lower = tr.imag < -1e-9 * scale
+    names = np.where(np.isfinite(tr) & ~lower, names, None)
+    colors = colors or mode_colors(names)
     ax_z, ax_w = axes
-    upper = _upper_branches(tr)
     zeta, wn = damping_ratio(tr), np.abs(tr)
-    for k, j in enumerate(upper):
-        label = names[j] if names is not None and j < len(names) else f"mode {k + 1}"
-        ax_z.plot(x, zeta[:, j], "-", lw=1.4, color=f"C{j % 10}", label=label)
-        ax_w.plot(x, wn[:, j], "-", lw=1.4, color=f"C{j % 10}")
     for j in range(tr.shape[1]):
-        if j in upper:
-            continue
-        # the lower member of a pair: drawn (dashed) only where it is a real root of its own
-        real = np.abs(tr[:, j].imag) <= 1e-12
-        ax_z.plot(x, np.where(real, zeta[:, j], np.nan), "--", lw=1.2, color=f"C{j % 10}")
-        ax_w.plot(x, np.where(real, wn[:, j], np.nan), "--", lw=1.2, color=f"C{j % 10}")
-    ax_z.axhline(0.0, color="k", lw=1.0)
-    ax_z.set_ylabel(r"damping ratio $\zeta$")
-    ax_w.set_ylabel(r"natural frequency $|\lambda|$")
+        _draw_named(ax_z, x, zeta[:, j], names[:, j], colors, ls="-", lw=1.4)
+        _draw_named(ax_w, x, wn[:, j], names[:, j], colors, ls="-", lw=1.4)
+    bad = ~valid
+    if bad.any():
+        raw = lam[bad]
+        for ax, val in ((ax_z, damping_ratio(raw)), (ax_w, np.abs(raw))):
+            xs = np.broadcast_to(x[bad][:, None], raw.shape)
+            keep = raw.imag >= 0
+            if not _mark_invalid(ax, np.where(keep, xs, np.nan), np.where(keep, val, np.nan)):
+                # no finite roots to show (a failed trim): mark the step on the x axis
+                line = ax.plot(x[bad], np.zeros(bad.sum()), **INVALID_STYLE, zorder=3,
+                               transform=ax.get_xaxis_transform())[0]  # fmt: skip
+                line.set_gid("invalid")
+                line.set_clip_on(False)
+    ax_z.axhline(0.0, color="k", lw=1.0).set_gid("reference")
+    ax_z.set_ylabel(r"damping ratio $\zeta$ (-)")
+    ax_w.set_ylabel(rf"natural frequency $|\lambda|$ (rad/{time_unit})")
     for ax in axes:
         ax.set_xlabel(xlabel)
         ax.grid(True, color="0.9", lw=0.6)
-    ax_z.legend(fontsize=7, loc="best")
     return tr
+
+
+def _legend_entries(colors, invalid: bool, ls="-"):
+    entries = {n: {"color": c, "ls": ls, "lw": 1.4} for n, c in colors.items()}
+    if invalid:
+        entries[INVALID_LABEL] = dict(INVALID_STYLE)
+    return entries
 
 
 def stability_map(
@@ -300,13 +582,17 @@ def stability_map(
     ylabel: str = "",
     levels: int = 16,
     colorbar: bool = True,
+    valid=None,
 ):
     """Filled contours of ``metric_values`` (``(len(x), len(y))``) over ``x`` and ``y``, with
     the stability boundary (the zero contour, drawn thick black) when it lies in the map.
-    Non-finite values (invalid points) are left blank. Returns the boundary contour set or
-    None."""
+    Non-finite values are left blank; ``valid`` (boolean, the shape of ``metric_values``)
+    marks invalid points with hollow grey markers and a legend entry, their values left out
+    of the contours. Returns the boundary contour set or None."""
     x, y = np.asarray(x, float), np.asarray(y, float)
-    z = np.ma.masked_invalid(np.asarray(metric_values, float)).T
+    values = np.asarray(metric_values, float)
+    bad = np.zeros(values.shape, bool) if valid is None else ~np.asarray(valid, bool)
+    z = np.ma.masked_invalid(np.where(bad, np.nan, values)).T
     if z.shape != (len(y), len(x)):
         raise ValueError(f"stability_map: values {z.T.shape} do not match ({len(x)}, {len(y)})")
     fill = None
@@ -322,11 +608,15 @@ def stability_map(
         # For the damping map red is unstable (negative damping): flip the colours.
         if fill is not None:
             fill.set_cmap("RdBu")
-        title = r"minimum damping ratio $\zeta_{min}$ (< 0 unstable)"
+        title = r"minimum damping ratio $\zeta_{min}$ (-; < 0 unstable)"
     else:
-        title = r"spectral abscissa max Re($\lambda$) (> 0 unstable)"
+        title = r"spectral abscissa max Re($\lambda$) (1/s; > 0 unstable)"
     if fill is not None and colorbar:
         ax.figure.colorbar(fill, ax=ax, label=title)
+    if bad.any():
+        gx, gy = np.meshgrid(x, y, indexing="ij")
+        _mark_invalid(ax, gx[bad], gy[bad])
+        _legend(ax, _legend_entries({}, True), fontsize=7, loc="upper right")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     return boundary
@@ -351,6 +641,22 @@ def new_figure(figsize=(7.0, 5.0)):
     return Figure(figsize=figsize, layout="constrained")
 
 
+def flight_text(flight=None, *, density=None, climb_angle=None) -> str:
+    """``"level flight, rho 1.225 kg/m^3"`` (or ``"climb 3 deg"``) of a flight condition, for
+    titles."""
+    if flight is not None:
+        density = float(np.ravel(np.asarray(flight.density))[0])
+        climb_angle = float(np.ravel(np.asarray(flight.climb_angle))[0])
+    density = 1.225 if density is None else float(density)
+    climb = np.degrees(float(climb_angle or 0.0))
+    path = (
+        "level flight"
+        if climb == 0
+        else f"{'climb' if climb > 0 else 'descent'} {abs(climb):.3g} deg"
+    )
+    return f"{path}, rho {density:g} kg/m^3"
+
+
 # ------------------------------------------------------------------------------- composites
 def locus_figure(
     lam,
@@ -364,15 +670,32 @@ def locus_figure(
     nondimensional: bool = False,
     names=None,
     tracked: bool = False,
+    valid=None,
 ):
     """A figure: the root locus (``kind="locus"``), damping and frequency against ``x``
-    (``"damping"``), or both side by side (``"both"``). ``names``: one per column of the tracked
-    roots (``tracked=True``: ``lam`` is tracked already)."""
+    (``"damping"``), or both side by side (``"both"``), with one legend naming every mode
+    (and the invalid points, if any).
+
+    Args:
+        lam: roots ``(steps, n)``; ``tracked``: already tracked (:func:`track_roots`).
+        x: the swept values, labelled ``x_label`` (with its unit); the locus's points are
+            labelled at ``label_values`` with ``label_format``.
+        title: the figure's title (helicopter, model, flight condition).
+        nondimensional: ``lam`` are Bramwell's ``lambda_hat`` (axes marked so, time in
+            ``t_hat``).
+        names: mode names, ``(steps, n)`` (:func:`mode_names_along`) or ``(n,)``.
+        valid: boolean ``(steps,)``; invalid steps are hollow grey markers.
+
+    Returns:
+        The figure, its labels placed.
+    """
     if kind not in ("locus", "damping", "both"):
         raise ValueError(f"unknown kind {kind!r}: expected locus, damping or both")
-    fig = new_figure((11.0, 5.0) if kind == "both" else (6.5, 5.0))
-    re = r"$\hat\lambda_{re}$" if nondimensional else r"Re $\lambda$ (1/s)"
-    im = r"$\hat\lambda_{im}$" if nondimensional else r"Im $\lambda$ (rad/s)"
+    fig = new_figure((11.0, 5.6) if kind == "both" else (6.5, 5.6))
+    if nondimensional:
+        re, im = r"$\hat\lambda_{re}$ (1/$\hat t$)", r"$\hat\lambda_{im}$ (rad/$\hat t$)"
+    else:
+        re, im = r"Re $\lambda$ (1/s)", r"Im $\lambda$ (rad/s)"
     if kind == "both":
         grid = fig.add_gridspec(2, 2, width_ratios=(1.3, 1.0))
         ax_l = fig.add_subplot(grid[:, 0])
@@ -381,24 +704,107 @@ def locus_figure(
         ax_l, ax_d = fig.add_subplot(1, 1, 1), None
     else:
         ax_l, ax_d = None, (fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2))
-    tr = np.asarray(lam, complex) if tracked else track_roots(lam)
+    lam = np.asarray(lam, complex)
+    valid = np.ones(lam.shape[0], bool) if valid is None else np.asarray(valid, bool)
+    tr = np.where(valid[:, None], lam, np.nan) if tracked else track_roots(
+        np.where(valid[:, None], lam, np.nan))  # fmt: skip
+    if names is None:
+        names = pair_names(tr)
+    names = np.asarray(names, dtype=object)
+    if names.ndim == 1:
+        names = np.broadcast_to(names[None, :], tr.shape).copy()
+    colors = mode_colors(np.where(np.isfinite(tr), names, None))
+    raw = np.where(valid[:, None], tr, lam)  # invalid steps: their own (untracked) roots
     if ax_l is not None:
-        root_locus(
-            ax_l,
-            tr,
-            x,
-            label_values=label_values,
-            label_format=label_format,
-            track=False,
-            xlabel=re,
-            ylabel=im,
-        )
-        ax_l.set_title(f"root locus, labelled by {x_label}", fontsize=9)
+        slow = _slow_columns(tr)
+        root_locus(ax_l, raw, x, names=names, colors=colors, label_values=label_values,
+                   label_format=label_format, track=False, valid=valid, xlabel=re, ylabel=im,
+                   place=False, label_columns=None if slow is None else ~slow)  # fmt: skip
+        ax_l.set_title(f"root locus, points labelled by {x_label}", fontsize=9)
+        if slow is not None:
+            _slow_inset(ax_l, raw, x, tr, slow, names=names, colors=colors, valid=valid,
+                        label_values=label_values, label_format=label_format)  # fmt: skip
     if ax_d is not None:
-        damping_frequency(ax_d, tr, x, xlabel=x_label, tracked=True, names=names)
+        damping_frequency(ax_d, raw, x, xlabel=x_label, tracked=True, names=names,
+                          colors=colors, valid=valid,
+                          time_unit=r"$\hat t$" if nondimensional else "s")  # fmt: skip
+    entries = _legend_entries(colors, not valid.all())
+    _legend(fig, entries, loc="outside lower center", ncols=min(len(entries), 5), fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)
+    place_labels(fig)
     return fig
+
+
+#: A group of modes whose upper-half-plane track fits in this share of the locus's span (in
+#: both directions) is drawn again, zoomed, in an inset, and labelled there.
+SLOW_SHARE = 0.15
+
+
+def _slow_columns(tr):
+    """Columns of the tracked roots ``tr`` that stay near the origin, in a box under
+    :data:`SLOW_SHARE` of the whole locus's span, when there are such columns and others
+    far away (a locus where the slow modes would be a blot); None otherwise."""
+    ok = np.isfinite(tr)
+    if not ok.any():
+        return None
+    span_x = max(float(np.ptp(tr.real[ok])), 1e-300)
+    span_y = max(float(np.ptp(tr.imag[ok])), 1e-300)
+    upper = np.where(tr.imag >= -1e-9 * span_y, tr, np.nan)
+    slow = np.zeros(tr.shape[1], bool)
+    size = np.nanmax(np.abs(tr), axis=0)
+    order = np.argsort(size)  # the slowest first: grow the group while it stays small
+    for j in order:
+        trial = slow.copy()
+        trial[j] = True
+        pts = upper[:, trial][np.isfinite(upper[:, trial])]
+        if not pts.size:
+            continue
+        if np.ptp(pts.real) < SLOW_SHARE * span_x and np.ptp(pts.imag) < SLOW_SHARE * span_y:
+            slow = trial
+        else:
+            break
+    if not slow.any() or slow.all():
+        return None
+    return slow
+
+
+def _slow_inset(ax, raw, x, tr, slow, *, names, colors, valid, label_values, label_format):
+    """An inset on ``ax`` zoomed on the upper half-plane tracks of the ``slow`` columns, in
+    the corner of ``ax`` with fewest roots under it, with their labels."""
+    upper = tr[:, slow]
+    pts = upper[np.isfinite(upper) & (upper.imag >= -1e-12)]
+    x0, x1, y0, y1 = pts.real.min(), pts.real.max(), pts.imag.min(), pts.imag.max()
+    pad_x, pad_y = 0.2 * max(x1 - x0, 1e-6), 0.2 * max(y1 - y0, 1e-6)
+    box = (x0 - pad_x, x1 + pad_x, y0 - pad_y, y1 + pad_y)
+    ax.autoscale_view()
+    to_axes = ax.transLimits
+    finite = tr[np.isfinite(tr)]
+    where = to_axes.transform(np.column_stack([finite.real, finite.imag]))
+    zoom = to_axes.transform([[box[0], box[2]], [box[1], box[3]]])
+    best, best_n = None, None
+    w, h = 0.4, 0.34
+    for cx, cy in ((0.3, 0.6), (0.08, 0.6), (0.55, 0.6), (0.3, 0.1), (0.08, 0.1),
+                   (0.55, 0.1)):  # fmt: skip
+        if cx < zoom[1, 0] and zoom[0, 0] < cx + w and cy < zoom[1, 1] and zoom[0, 1] < cy + h:
+            continue  # would hide what it zooms on
+        # the inset with its tick labels (below and left of it)
+        inside = (where[:, 0] > cx - 0.1) & (where[:, 0] < cx + w + 0.02)
+        inside &= (where[:, 1] > cy - 0.1) & (where[:, 1] < cy + h + 0.02)
+        n = int(np.count_nonzero(inside))
+        if best_n is None or n < best_n:
+            best, best_n = (cx, cy, w, h), n
+    if best is None:
+        return None
+    inset = ax.inset_axes(best)
+    root_locus(inset, raw, x, names=names, colors=colors, label_values=label_values,
+               label_format=label_format, track=False, valid=valid, xlabel="", ylabel="",
+               place=False, label_columns=slow)  # fmt: skip
+    inset.set_xlim(box[0], box[1])
+    inset.set_ylim(box[2], box[3])
+    inset.tick_params(labelsize=6)
+    ax.indicate_inset_zoom(inset, edgecolor="0.4")
+    return inset
 
 
 def fig5_12(path=None, *, preset: str = "generic_hingeless", mus=None, sweep_kw=None):
@@ -407,9 +813,9 @@ def fig5_12(path=None, *, preset: str = "generic_hingeless", mus=None, sweep_kw=
 
     Non-dimensional longitudinal roots ``lambda_hat`` (of ``A_hat``) over mu 0.1-0.35 of the
     helicopter as given (with its tailplane) and with ``tailplane.volume_ratio = 0``, one
-    :func:`jaxheli.sweep` over (volume ratio x speed). Returns a dict with ``mu``, the roots
-    ``with_tailplane`` and ``without_tailplane`` (``(len(mu), 4)``, tracked), ``valid`` and the
-    ``figure``.
+    :func:`jaxheli.sweep` over (volume ratio x speed) in level flight at sea level. Returns a
+    dict with ``mu``, the roots ``with_tailplane`` and ``without_tailplane`` (``(len(mu),
+    4)``, tracked, NaN at invalid points), ``valid`` and the ``figure``.
     """
     import jaxheli
     from jaxheli.pipelines import longitudinal_roots
@@ -426,20 +832,23 @@ def fig5_12(path=None, *, preset: str = "generic_hingeless", mus=None, sweep_kw=
         speeds=mus * tip,
         **(sweep_kw or {}),
     )
-    lam = res["roots_hat"]
-    with_t, without = track_roots(lam[0]), track_roots(lam[1])
-    fig = new_figure((12.0, 5.5))
+    lam, valid = np.asarray(res["roots_hat"], complex), np.asarray(res.valid, bool)
+    with_t = track_roots(np.where(valid[0][:, None], lam[0], np.nan))
+    without = track_roots(np.where(valid[1][:, None], lam[1], np.nan))
+    fig = new_figure((12.0, 6.0))
     labels = [m for m in FIG5_12_LABELS if np.any(np.isclose(mus, m))]
     panels = fig.subplots(1, 2, width_ratios=(1.25, 1.0))
+    configs = (
+        (f"with tailplane ($V_T$ = {vt:.3g})", "C0", with_t, valid[0], lam[0]),
+        ("without tailplane ($V_T$ = 0)", "C3", without, valid[1], lam[1]),
+    )
+    re, im = r"$\hat\lambda_{re}$ (1/$\hat t$)", r"$\hat\lambda_{im}$ (rad/$\hat t$)"
     for ax in panels:
-        root_locus(ax, with_t, mus, label_values=labels, color="C0", track=False,
-                   name=f"{heli.name} with tailplane ($V_T$ = {vt:.3g})",
-                   xlabel=r"$\hat\lambda_{re}$", ylabel=r"$\hat\lambda_{im}$")  # fmt: skip
-        root_locus(ax, without, mus, label_values=labels, color="C3", track=False,
-                   name=f"{heli.name} without tailplane",
-                   xlabel=r"$\hat\lambda_{re}$", ylabel=r"$\hat\lambda_{im}$")  # fmt: skip
-    panels[0].set_title("all four roots", fontsize=9)
-    panels[0].legend(fontsize=8, loc="lower left")
+        for name, color, tr, ok, raw in configs:
+            root_locus(ax, np.where(ok[:, None], tr, raw), mus, label_values=labels,
+                       label_format="{:.2f}", color=color, name=name, track=False, valid=ok,
+                       xlabel=re, ylabel=im, place=False)  # fmt: skip
+    panels[0].set_title(r"all four roots, points labelled by $\mu$", fontsize=9)
     near = np.concatenate([with_t.ravel(), without.ravel()])
     near = near[np.isfinite(near) & (near.real > -1.0) & (np.abs(near.imag) < 1.0)]
     if not near.size:
@@ -449,16 +858,23 @@ def fig5_12(path=None, *, preset: str = "generic_hingeless", mus=None, sweep_kw=
     panels[1].set_xlim(x0, x1)
     panels[1].set_ylim(y0, y1)
     (x_b0, x_b1), (y_b0, y_b1) = FIG5_12_WINDOW
-    panels[1].plot([x_b0, x_b1, x_b1, x_b0, x_b0], [y_b0, y_b0, y_b1, y_b1, y_b0], "--",
-                   color="0.5", lw=0.8, label="extent of Bramwell's axes")  # fmt: skip
-    panels[1].legend(fontsize=8, loc="upper right")
-    panels[1].set_title("near the origin", fontsize=9)
+    box = dict(color="0.5", ls="--", lw=0.8)
+    panels[1].plot([x_b0, x_b1, x_b1, x_b0, x_b0], [y_b0, y_b0, y_b1, y_b1, y_b0],
+                   **box)[0].set_gid("Bramwell's axes")  # fmt: skip
+    panels[1].set_title(r"near the origin, points labelled by $\mu$", fontsize=9)
+    entries = {name: {"color": color, "ls": "-", "lw": 1.4} for name, color, *_ in configs}
+    entries["extent of Bramwell's axes"] = box
+    if not valid.all():
+        entries[INVALID_LABEL] = dict(INVALID_STYLE)
+    _legend(fig, entries, loc="outside lower center", ncols=len(entries), fontsize=8)
     fig.suptitle(
-        "Stability roots of a helicopter with hingeless blades (after Bramwell Fig. 5.12): "
-        r"non-dimensional longitudinal roots $\hat\lambda = \hat t\,\lambda$, "
-        r"labelled by $\mu$",
+        f"{heli.name}: longitudinal model, non-dimensional roots "
+        r"$\hat\lambda = \hat t\,\lambda$ over $\mu$ = "
+        f"{mus[0]:.2f} to {mus[-1]:.2f}, level flight, rho 1.225 kg/m^3 "
+        "(after Bramwell Fig. 5.12, hingeless rotor with and without tailplane)",
         fontsize=10,
     )
+    place_labels(fig)
     if path is not None:
         save_figure(fig, path)
     return {

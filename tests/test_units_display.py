@@ -7,10 +7,12 @@ from __future__ import annotations
 import ast
 import dataclasses
 import pydoc
+import re
 import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import jaxheli
@@ -79,3 +81,59 @@ def test_install_hint_names_the_source_checkout_command():
     # the tests run from a source checkout: the editable command, with the folder to run it in
     assert hint.startswith('pip install -e ".[plot]"'), hint
     assert str(ROOT) in hint
+
+
+def test_damp_table_times_in_seconds_and_no_negative_zero():
+    lam = np.array([-0.0 + 0.43j, -0.0 - 0.43j, -0.0 + 0.0j, -1e-12 + 0.0j, -1.65 + 0.0j])
+    text = jaxheli.damp_table(lam, names=["a", "a", "heading", "b", "c"])
+    head = text.splitlines()[0]
+    for col in ("eigenvalue (1/s)", "wn (rad/s)", "period (s)", "t_half (s)", "t_double (s)"):
+        assert col in head, head
+    assert not re.search(r"(^|\s)-0(\.0*)?(\s|j|$)", text), text
+    heading = next(ln for ln in text.splitlines() if ln.endswith("heading"))
+    assert heading.split()[:4] == ["0", "+", "0", "j"], heading
+    assert "period (tau)" in jaxheli.damp_table(lam, time_unit="tau").splitlines()[0]
+
+
+def _trim(**changes):
+    from jaxheli.linear import Trim
+
+    values = dict.fromkeys(Trim._fields, 0.0)
+    values |= {"theta0": 0.2, "B1": -0.0, "thrust": 42300.06, "torque": 19872.7, "a0": 0.05}
+    values |= {"lambda_i": 0.0508, "converged": True, "residual": 3.4e-16}
+    return Trim(**(values | changes))
+
+
+def test_trim_prints_readably():
+    text = str(_trim())
+    lines = text.splitlines()
+    assert lines[0] == "trim: converged (residual 3.4e-16)"
+    assert re.search(r"collective theta0 +11\.4592 deg", text)  # 0.2 rad
+    assert re.search(r"cyclic B1 +0\.0000 deg", text)  # -0.0 rad prints as 0
+    assert re.search(r"flapping a0, a1, b1 +2\.8648 +0\.0000 +0\.0000 deg", text)
+    assert re.search(r"inflow lambda_i +0\.050800$", text, re.M)
+    assert re.search(r"thrust +42300\.1 N$", text, re.M)
+    assert re.search(r"torque +19872\.7 N m$", text, re.M)
+    assert "bank angle" in text and "bank angle" not in _trim().table(lateral=False)
+    assert "-0" not in text
+    assert str(_trim(converged=False, residual=0.2)).startswith(
+        "trim: NOT CONVERGED (residual 0.2)"
+    )
+
+
+def test_batched_trim_prints_lists():
+    n = 12
+    t = _trim(theta0=np.linspace(0.1, 0.2, n), converged=np.arange(n) != 3,
+              residual=np.full(n, 1e-12))  # fmt: skip
+    text = str(t)
+    assert text.splitlines()[0] == "trim: 1 of 12 NOT CONVERGED (largest residual 1e-12)"
+    assert "collective theta0   [5.7296, " in text and "..." in text
+
+
+def test_summary_header_and_roots_carry_units():
+    from jaxheli.cli._roots import _fmt_root, _summary_header
+
+    head = _summary_header()
+    assert "theta0 deg" in head and "pitch deg" in head and "(1/s;" in head
+    assert _fmt_root(complex(-0.0, 0.0), -0.0, False) == "0 (zeta 0)"
+    assert _fmt_root(complex(-0.0, -0.5), -0.0, True) == "0+/-0.5j (zeta 0)"

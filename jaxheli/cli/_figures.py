@@ -158,8 +158,9 @@ def finish(res, args, what: str) -> int:
             if v
         )
         print(
-            f"{PROG}: {res.n_invalid} of {res.n_points} points invalid ({why}): left out of "
-            "the figure (jaxheli.validity lists the reasons)",
+            f"{PROG}: {res.n_invalid} of {res.n_points} points invalid ({why}): marked with "
+            "hollow grey markers in the figure, not drawn as results (jaxheli.validity lists "
+            "the reasons)",
             file=sys.stderr,
         )
         return 1

@@ -27,7 +27,6 @@ from jaxheli.cli._figures import (
     finish,
     need_matplotlib,
     parse_assignment,
-    roots_of,
     run_sweep,
     sweep_flights,
     write_outputs,
@@ -36,7 +35,7 @@ from jaxheli.cli._figures import (
 
 def cmd_locus(args) -> int:
     """``jaxheli locus``: root locus against speed or a design parameter."""
-    from jaxheli.plot import locus_figure, mode_labels, param_label, track_roots
+    from jaxheli.plot import flight_text, locus_figure, mode_names_along, param_label, track_roots
 
     check_outputs(args)
     need_matplotlib()
@@ -55,46 +54,47 @@ def cmd_locus(args) -> int:
     if args.label == "mu" and params:
         raise InputError("--label mu: only for a sweep over speed (no --param)")
     res = run_sweep(heli, params, speeds, base, args)
-    lam = roots_of(res, args.nondim)
+    lam = np.asarray(res["roots_hat"] if args.nondim else res["roots"], complex)
+    valid = np.asarray(res.valid, bool)
     tip = float(heli.rotor.omega * heli.rotor.radius)
     A, t_hat = np.asarray(res["A"]), np.asarray(res["t_hat"])
+    label_format = "{:g}"
     if params:
         path = next(iter(params))
-        lam, x, x_label = lam[:, 0], params[path], param_label(path)
+        lam, valid, x, x_label = lam[:, 0], valid[:, 0], params[path], param_label(path)
         A, t_hat, at_speed = A[:, 0], t_hat[:, 0], np.full(len(x), speeds[0])
-        fixed = f"at {speeds_kt[0]:g} kt"
+        where = f"at {speeds_kt[0]:g} kt, {param_label(path)} {x[0]:.4g} to {x[-1]:.4g}"
+        label_format = "{:.4g}"
     else:
-        lam = lam.reshape(len(speeds), -1)
+        lam, valid = lam.reshape(len(speeds), -1), valid.reshape(len(speeds))
         at_speed = speeds
         if args.label == "mu":
-            x, x_label = speeds / tip, "advance ratio mu"
+            x, x_label, label_format = speeds / tip, "advance ratio mu (-)", "{:.2f}"
         else:
-            x, x_label = np.asarray(speeds_kt, float), "speed (kt)"
-        fixed = ""
+            x, x_label, label_format = np.asarray(speeds_kt, float), "speed (kt)", "{:.0f}"
+        where = f"{speeds_kt[0]:g} to {speeds_kt[-1]:g} kt"
     n_lab = max(2, min(args.labels, len(x)))
     label_values = x[np.unique(np.linspace(0, len(x) - 1, n_lab).round().astype(int))]
-    tracked = track_roots(lam)
-    names = None
-    rows = np.flatnonzero(np.all(np.isfinite(tracked), axis=1))
-    if rows.size:  # name the modes where the sweep ends
-        k = rows[-1]
-        row = tracked[k] / t_hat[k] if args.nondim else tracked[k]
-        lon = args.model == "longitudinal"
-        states = ("u", "w", "q", "theta") if lon else ("v", "p", "r", "phi")
-        names = mode_labels(row, A[k], states, at_speed[k])
-    kind = "non-dimensional " if args.nondim else ""
-    title = f"{heli.name}: {kind}{args.model} roots {fixed}".strip()
+    tracked = track_roots(np.where(valid[:, None], lam, np.nan))
+    lon = args.model == "longitudinal"
+    states = ("u", "w", "q", "theta") if lon else ("v", "p", "r", "phi")
+    # each root named where it is: a mode's name follows its track (a pair splitting into two
+    # real roots changes name there), not a rule of speed
+    names = mode_names_along(tracked, A, states, at_speed, scale=t_hat if args.nondim else None)
+    kind = "non-dimensional roots lambda_hat" if args.nondim else "roots"
+    title = f"{heli.name}: {args.model} model, {kind}, {where}, {flight_text(base)}"
     fig = locus_figure(
-        tracked,
+        np.where(valid[:, None], tracked, lam),
         x,
         x_label=x_label,
         label_values=label_values,
-        label_format="{:.4g}",
+        label_format=label_format,
         title=title,
         kind=args.kind,
         nondimensional=args.nondim,
         names=names,
         tracked=True,
+        valid=valid,
     )
     write_outputs(fig, res, args)
     return finish(res, args, f"{args.model} root locus over {x_label}")

@@ -27,7 +27,7 @@ from jaxheli.cli._figures import (
 
 def cmd_map(args) -> int:
     """``jaxheli map``: stability map over two design parameters at one speed."""
-    from jaxheli.plot import new_figure, param_label, stability_map, stability_metric
+    from jaxheli.plot import flight_text, new_figure, param_label, stability_map, stability_metric
 
     check_outputs(args)
     need_matplotlib()
@@ -49,6 +49,7 @@ def cmd_map(args) -> int:
     res = run_sweep(heli, params, speeds, base, args)
     lam = roots_of(res, args.nondim)[:, :, 0]
     metric = stability_metric(lam, args.metric)
+    valid = np.asarray(res.valid, bool)[:, :, 0]
     fig = new_figure((7.0, 5.5))
     ax = fig.add_subplot(1, 1, 1)
     boundary = stability_map(
@@ -59,9 +60,14 @@ def cmd_map(args) -> int:
         metric=args.metric,
         xlabel=param_label(px),
         ylabel=param_label(py),
+        valid=valid,
     )
     kind = "non-dimensional " if args.nondim else ""
-    ax.set_title(f"{heli.name}: {kind}{args.model} stability at {speeds_kt[0]:g} kt", fontsize=10)
+    ax.set_title(
+        f"{heli.name}: {args.model} model, {kind}stability at {speeds_kt[0]:g} kt, "
+        f"{flight_text(base)}",
+        fontsize=10,
+    )
     write_outputs(fig, res, args)
     finite = np.isfinite(metric)
     unstable = metric > 0 if args.metric == "abscissa" else metric < 0

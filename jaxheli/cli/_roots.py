@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 
+from jaxheli._numerics import format_number as _num
 from jaxheli.cli._common import (
     InputError,
     add_flight_options,
@@ -58,8 +59,8 @@ def _analyse_fn(kind: str = "longitudinal"):
 
 def _fmt_root(lam: complex, zeta: float, paired: bool) -> str:
     if paired:
-        return f"{lam.real:.4g}+/-{abs(lam.imag):.4g}j (zeta {zeta:.3g})"
-    return f"{lam.real:.4g} (zeta {zeta:.3g})"
+        return f"{_num(lam.real, '.4g')}+/-{_num(abs(lam.imag), '.4g')}j (zeta {_num(zeta, '.3g')})"
+    return f"{_num(lam.real, '.4g')} (zeta {_num(zeta, '.3g')})"
 
 
 def _group_roots(lam) -> list[tuple[complex, bool]]:
@@ -115,33 +116,15 @@ def _report(
 
     t = model.trim
     mu = float(flight.advance_ratio(heli))
-    converged = bool(t.converged)
     lines = [
         "=" * 78,
         f"{heli.name}: V = {kt:g} kt = {flight.speed:.4g} m/s, mu = {mu:.4f}, "
         f"rho = {flight.density:g} kg/m^3, climb angle = {math.degrees(flight.climb_angle):g} deg",
         "=" * 78,
     ]
-    status = "converged" if converged else "NOT CONVERGED"
-    lines.append(f"trim: {status} (residual {float(t.residual):.3g})")
+    lines.append(f"trim: {t.status()}")
     lines += _validity_lines(code)
-    lines += [
-        f"  collective theta0   {_deg(t.theta0):10.4f} deg  "
-        f"(theta0_75 {_deg(t.theta0_75):.4f} deg)",
-        f"  cyclic B1           {_deg(t.B1):10.4f} deg",
-        f"  pitch attitude      {_deg(t.pitch_attitude):10.4f} deg  "
-        f"(alpha above the flight path {_deg(t.alpha):.4f} deg)",
-        f"  flapping a0, a1, b1 {_deg(t.a0):10.4f} {_deg(t.a1):10.4f} {_deg(t.b1):10.4f} deg",
-        f"  inflow lambda_i     {float(t.lambda_i):10.6f}",
-        f"  thrust              {float(t.thrust):10.1f} N",
-    ]
-    if kind != "longitudinal":
-        lines += [
-            f"  lateral cyclic A1   {_deg(t.A1):10.4f} deg",
-            f"  pedal theta_t       {_deg(t.theta_t):10.4f} deg",
-            f"  bank angle          {_deg(t.bank_angle):10.4f} deg  "
-            f"(roll attitude {_deg(t.roll_attitude):.4f} deg)",
-        ]
+    lines.append(t.table(lateral=kind != "longitudinal"))
     if kind == "longitudinal":
         lines += ["", "derivatives (wind axes, per unit mass / Iyy):", model.derivatives.table()]
     elif kind == "lateral":
@@ -205,8 +188,8 @@ def _mode_labels(model, lam, speed: float) -> list[str]:
 
 def _summary_header() -> str:
     return (
-        f"{'kt':>7} {'m/s':>8} {'mu':>7} {'theta0':>8} {'pitch':>8}  {'trim':<13} "
-        f"{'validity':<18} roots (1/s, damping ratio)"
+        f"{'kt':>7} {'m/s':>8} {'mu':>7} {'theta0 deg':>11} {'pitch deg':>11}  {'trim':<13} "
+        f"{'validity':<18} roots (1/s; damping ratio)"
     )
 
 
@@ -225,7 +208,7 @@ def _summary_line(heli, flight, kt, model, lam, code: int = 0) -> str:
     valid = "+".join(validity.reason_names(code)) or "valid"
     return (
         f"{kt:>7g} {float(flight.speed):>8.3f} {float(flight.advance_ratio(heli)):>7.4f} "
-        f"{_fit(_deg(t.theta0))} {_fit(_deg(t.pitch_attitude))}  {status:<13} {valid:<18} "
+        f"{_fit(_deg(t.theta0), 11)} {_fit(_deg(t.pitch_attitude), 11)}  {status:<13} {valid:<18} "
         + ", ".join(pieces)
     )
 
@@ -233,7 +216,7 @@ def _summary_line(heli, flight, kt, model, lam, code: int = 0) -> str:
 def _fit(x: float, width: int = 8) -> str:
     """``x`` with three decimals in ``width`` characters, or in 3 significant digits where
     that does not fit (absurd values of invalid points keep the columns aligned)."""
-    text = f"{x:>{width}.3f}"
+    text = f"{_num(x, '.3f'):>{width}}"
     return text if len(text) <= width else f"{x:>{width}.2e}"
 
 

@@ -13,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from jaxheli._numerics import format_number as _num
 from jaxheli.eig._complex import LN2, _complex_dtype, _safe_abs
 from jaxheli.eig._hessenberg import _charpoly, _faddeev_leverrier, _pow2
 from jaxheli.eig._jvp import _roots_matrix
@@ -185,29 +186,39 @@ def damp(lam: jax.Array):
 
 
 def damp_table(lam, *, names=None, time_unit: str = "s", validity: int | None = None) -> str:
-    """A ``damp``-style table: eigenvalue, damping, frequency, period, time to half/double.
+    """A ``damp``-style table: eigenvalue (1/s), damping ratio, natural frequency (rad/s),
+    period, time to half and time to double amplitude (s), every column with its unit.
 
-    ``names``: a mode name per root (a last column). ``validity``: the point's reason code
-    (:mod:`jaxheli.validity`) where it is known; a non-zero code adds a last line naming the
-    reasons, so the table is never read as valid."""
+    Args:
+        lam: roots, complex, 1/``time_unit``.
+        names: a mode name per root (a last column).
+        time_unit: the unit of time of ``lam`` (``"s"``; ``"tau"`` for Bramwell's
+            non-dimensional roots).
+        validity: the point's reason code (:mod:`jaxheli.validity`) where it is known; a
+            non-zero code adds a last line naming the reasons, so the table is never read as
+            valid.
+
+    Returns:
+        The table, one line a root below a header; a zero prints as ``0``, never ``-0``.
+    """
     lam = np.asarray(lam)
     wn, z = np.asarray(natural_frequency(lam)), np.asarray(damping_ratio(lam))
     per = np.asarray(period(lam))
     th, td = np.asarray(time_to_half(lam)), np.asarray(time_to_double(lam))
+    u = time_unit
     head = (
-        f"{'eigenvalue':>26} {'damping':>9} {'wn (rad/' + time_unit + ')':>13} "
-        f"{'period':>9} {'t_half':>8} {'t_double':>8}"
+        f"{'eigenvalue (1/' + u + ')':>26} {'damping':>9} {'wn (rad/' + u + ')':>13} "
+        f"{'period (' + u + ')':>12} {'t_half (' + u + ')':>12} {'t_double (' + u + ')':>14}"
     )
     if names is not None:
         head += "  mode"
     lines = [head]
     for i, ev in enumerate(lam):
-        sign = "+" if ev.imag >= 0 else "-"
-        txt = f"{ev.real:>12.5g} {sign} {abs(ev.imag):<10.5g}j {z[i]:>9.4f} {wn[i]:>13.5g} "
-        txt += " ".join(f"{v:>9.3g}" if np.isfinite(v) else f"{'-':>9}" for v in (per[i],))
-        txt += " " + " ".join(
-            f"{v:>8.3g}" if np.isfinite(v) else f"{'-':>8}" for v in (th[i], td[i])
-        )
+        im = _num(abs(ev.imag), ".5g")
+        sign = "-" if ev.imag < 0 and im != "0" else "+"
+        txt = f"{_num(ev.real, '.5g', 12)} {sign} {im:<10}j {_num(z[i], '.4f', 9)} "
+        txt += f"{_num(wn[i], '.5g', 13)} {_num(per[i], '.3g', 12)} {_num(th[i], '.3g', 12)} "
+        txt += _num(td[i], ".3g", 14)
         if names is not None:
             txt += f"  {names[i]}"
         lines.append(txt)

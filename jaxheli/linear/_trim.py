@@ -24,7 +24,9 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
+from jaxheli._numerics import format_number
 from jaxheli._solvers import newton_solve
 from jaxheli.model._flight import Flight
 from jaxheli.model._forces import wind_loads
@@ -79,6 +81,60 @@ class Trim(NamedTuple):
     def controls(self):
         """``(theta0, A1, B1, theta_t)`` as one array (rad)."""
         return jnp.stack([self.theta0, self.A1, self.B1, self.theta_t])
+
+    def table(self, *, lateral: bool = True) -> str:
+        """The trim for reading: controls, attitude and flapping in degrees, inflow, thrust
+        (N) and torque (N m), one quantity a line. ``lateral=False`` leaves out the lateral
+        cyclic, pedal and bank, which the longitudinal trim holds at zero. A batched trim
+        (a sweep's) shows each quantity's values in a list."""
+
+        def deg(x, spec="10.4f"):
+            return _cells(np.degrees(np.asarray(x, float)), spec)
+
+        lines = [
+            f"  collective theta0   {deg(self.theta0)} deg  "
+            f"(theta0_75 {deg(self.theta0_75, '.4f')} deg)",
+            f"  cyclic B1           {deg(self.B1)} deg",
+            f"  pitch attitude      {deg(self.pitch_attitude)} deg  "
+            f"(alpha above the flight path {deg(self.alpha, '.4f')} deg)",
+            f"  flapping a0, a1, b1 {deg(self.a0)} {deg(self.a1)} {deg(self.b1)} deg",
+            f"  inflow lambda_i     {_cells(self.lambda_i, '10.6f')}",
+            f"  thrust              {_cells(self.thrust, '10.1f')} N",
+            f"  torque              {_cells(self.torque, '10.1f')} N m",
+        ]
+        if lateral:
+            lines += [
+                f"  lateral cyclic A1   {deg(self.A1)} deg",
+                f"  pedal theta_t       {deg(self.theta_t)} deg",
+                f"  bank angle          {deg(self.bank_angle)} deg  "
+                f"(roll attitude {deg(self.roll_attitude, '.4f')} deg)",
+            ]
+        return "\n".join(lines)
+
+    def status(self) -> str:
+        """``"converged (residual 3.4e-16)"`` or ``"NOT CONVERGED (residual ...)"``."""
+        conv = np.asarray(self.converged)
+        res = np.asarray(self.residual, float)
+        if conv.ndim == 0:
+            word = "converged" if bool(conv) else "NOT CONVERGED"
+            return f"{word} (residual {format_number(res, '.3g')})"
+        n_bad = int(np.count_nonzero(~conv))
+        word = "all converged" if not n_bad else f"{n_bad} of {conv.size} NOT CONVERGED"
+        return f"{word} (largest residual {format_number(np.nanmax(res), '.3g')})"
+
+    def __str__(self) -> str:
+        return f"trim: {self.status()}\n{self.table()}"
+
+
+def _cells(x, spec: str) -> str:
+    """One number, or a short list of them (a batched trim), formatted with ``spec``."""
+    x = np.asarray(x, float)
+    if x.ndim == 0:
+        return format_number(x, spec)
+    flat = [format_number(v, spec.lstrip("0123456789")) for v in x.ravel()]
+    if len(flat) > 8:
+        flat = [*flat[:3], "...", *flat[-3:]]
+    return "[" + ", ".join(flat) + "]"
 
 
 def _controls(x):
