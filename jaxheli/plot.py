@@ -330,7 +330,9 @@ def _draw_named(ax, x, y, names_col, colors, **kw):
     lines = []
     for start, stop, name in _runs(list(names_col)):
         end = min(stop + 1, len(x)) if stop < len(x) and names_col[stop] is not None else stop
-        (line,) = ax.plot(x[start:end], y[start:end], color=colors[name], **kw)
+        # a lone point (a valid step between invalid ones) gets a marker to be seen
+        lone = {"marker": "o", "ms": 3} if end - start == 1 else {}
+        (line,) = ax.plot(x[start:end], y[start:end], color=colors[name], **kw, **lone)
         line.set_gid(name)
         lines.append(line)
     return lines
@@ -346,13 +348,39 @@ def _legend(target, entries, **kw):
 
 
 def _mark_invalid(ax, xs, ys):
+    """Queue hollow grey markers at the finite ``(xs, ys)`` of invalid points on ``ax``; they
+    are drawn by :func:`_draw_invalid` once the valid data has set the axes' limits (the
+    roots of a failed trim can be thousands of 1/s away). True when any is finite."""
     xs, ys = np.ravel(xs), np.ravel(ys)
     ok = np.isfinite(xs) & np.isfinite(ys)
     if ok.any():
-        (line,) = ax.plot(xs[ok], ys[ok], **INVALID_STYLE, zorder=3)
-        line.set_gid("invalid")
+        queue = getattr(ax, "_jaxheli_invalid", [])
+        queue.append((xs[ok], ys[ok]))
+        ax._jaxheli_invalid = queue
         return True
     return False
+
+
+def _draw_invalid(ax, *, only_y: bool = False) -> int:
+    """Draw the invalid markers queued on ``ax`` without letting them widen its limits (its
+    y limits alone with ``only_y``), unless there is no valid data to set them. Returns how
+    many fall inside the view."""
+    queue = getattr(ax, "_jaxheli_invalid", [])
+    if not queue:
+        return 0
+    ax._jaxheli_invalid = []
+    data = [ln for ln in ax.get_lines() if ln.get_gid() not in ("reference", "invalid")]
+    if data:
+        ax.autoscale_view()
+        if only_y:
+            ax.set_autoscaley_on(False)
+        else:
+            ax.set_autoscale_on(False)
+    xs, ys = np.concatenate([q[0] for q in queue]), np.concatenate([q[1] for q in queue])
+    (line,) = ax.plot(xs, ys, **INVALID_STYLE, zorder=3)
+    line.set_gid("invalid")
+    (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+    return int(np.count_nonzero((xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1)))
 
 
 def root_locus(
@@ -456,11 +484,15 @@ def _renderer(fig):
 
 
 def place_labels(fig) -> list:
-    """Place the point labels :func:`root_locus` queued on the axes of ``fig``, now that the
-    figure is laid out: each tries the spots of :data:`_LABEL_SPOTS` around its dot, nearest
-    first, and takes the first inside the axes that overlaps no label placed before it; a
-    label with no such spot is left out. Returns the placed text artists."""
+    """Finish the loci of ``fig``: draw the invalid points' markers queued on its axes (inside
+    the limits the valid data set), then place the point labels :func:`root_locus` queued,
+    now that the figure is laid out. Each label tries the spots of :data:`_LABEL_SPOTS`
+    around its dot, nearest first, and takes the first inside the axes that overlaps no
+    label placed before it, no other dot and no inset; a label with no such spot is left
+    out. Returns the placed text artists."""
     every = [a for ax in fig.axes for a in (ax, *ax.child_axes)]
+    for ax in every:
+        _draw_invalid(ax)
     pending = [ax for ax in every if getattr(ax, "_jaxheli_labels", None)]
     if not pending:
         return []
@@ -475,18 +507,20 @@ def place_labels(fig) -> list:
         from matplotlib.transforms import Bbox
 
         dots = ax.transData.transform([(x, y) for x, y, *_ in ax._jaxheli_labels])
-        r = 2.5 * fig.dpi / 72.0
+        r = 2.0 * fig.dpi / 72.0
+        pad = 1.5 * fig.dpi / 72.0  # a gap between neighbours: no two labels read as one
         obstacles = [Bbox([[dx - r, dy - r], [dx + r, dy + r]]) for dx, dy in dots]
         texts = []
-        for x, y, text, c in ax._jaxheli_labels:
+        for i_label, (x, y, text, c) in enumerate(ax._jaxheli_labels):
+            others = obstacles[:i_label] + obstacles[i_label + 1 :]
             for dx, dy, ha, va in _LABEL_SPOTS:
                 t = ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points",
                                 ha=ha, va=va, fontsize=7, color=c)  # fmt: skip
                 t.set_in_layout(False)  # labels must not move the axes they were fitted in
-                box = t.get_window_extent(renderer).expanded(1.05, 1.1)
+                box = t.get_window_extent(renderer).padded(pad)
                 inside = (box.x0 >= frame.x0 and box.x1 <= frame.x1 and box.y0 >= frame.y0
                           and box.y1 <= frame.y1)  # fmt: skip
-                if inside and not any(box.overlaps(b) for b in (*taken, *obstacles)):
+                if inside and not any(box.overlaps(b) for b in (*taken, *others)):
                     taken.append(box)
                     texts.append(t)
                     break
@@ -549,12 +583,13 @@ def damping_frequency(
         for ax, val in ((ax_z, damping_ratio(raw)), (ax_w, np.abs(raw))):
             xs = np.broadcast_to(x[bad][:, None], raw.shape)
             keep = raw.imag >= 0
-            if not _mark_invalid(ax, np.where(keep, xs, np.nan), np.where(keep, val, np.nan)):
-                # no finite roots to show (a failed trim): mark the step on the x axis
-                line = ax.plot(x[bad], np.zeros(bad.sum()), **INVALID_STYLE, zorder=3,
-                               transform=ax.get_xaxis_transform())[0]  # fmt: skip
-                line.set_gid("invalid")
-                line.set_clip_on(False)
+            # each invalid step on the x axis, whether or not its roots are in view
+            line = ax.plot(x[bad], np.zeros(bad.sum()), **INVALID_STYLE, zorder=3,
+                           transform=ax.get_xaxis_transform())[0]  # fmt: skip
+            line.set_gid("invalid")
+            line.set_clip_on(False)
+            _mark_invalid(ax, np.where(keep, xs, np.nan), np.where(keep, val, np.nan))
+            _draw_invalid(ax, only_y=True)
     ax_z.axhline(0.0, color="k", lw=1.0).set_gid("reference")
     ax_z.set_ylabel(r"damping ratio $\zeta$ (-)")
     ax_w.set_ylabel(rf"natural frequency $|\lambda|$ (rad/{time_unit})")
@@ -616,6 +651,7 @@ def stability_map(
     if bad.any():
         gx, gy = np.meshgrid(x, y, indexing="ij")
         _mark_invalid(ax, gx[bad], gy[bad])
+        _draw_invalid(ax)
         _legend(ax, _legend_entries({}, True), fontsize=7, loc="upper right")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -870,8 +906,8 @@ def fig5_12(path=None, *, preset: str = "generic_hingeless", mus=None, sweep_kw=
     fig.suptitle(
         f"{heli.name}: longitudinal model, non-dimensional roots "
         r"$\hat\lambda = \hat t\,\lambda$ over $\mu$ = "
-        f"{mus[0]:.2f} to {mus[-1]:.2f}, level flight, rho 1.225 kg/m^3 "
-        "(after Bramwell Fig. 5.12, hingeless rotor with and without tailplane)",
+        f"{mus[0]:.2f} to {mus[-1]:.2f}, level flight, rho 1.225 kg/m^3\n"
+        "after Bramwell Fig. 5.12: a hingeless rotor helicopter with and without tailplane",
         fontsize=10,
     )
     place_labels(fig)

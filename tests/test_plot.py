@@ -262,3 +262,268 @@ def test_commands_are_wired_into_jaxheli_cli(capsys, tmp_path):
     rc = cli.main(["locus", "nope", "-o", str(tmp_path / "x.png")])
     err = capsys.readouterr().err
     assert rc == 2 and err.startswith("jaxheli: error: unknown preset")
+
+
+# ------------------------------------------------------------------------------- what is drawn
+def _figure_of(monkeypatch, capsys, *argv):
+    """Run a figure command and return ``(exit status, the Figure it wrote, stderr)``, with
+    every warning an error."""
+    import warnings
+
+    seen = {}
+    save = plot.save_figure
+
+    def keep(fig, path, **kw):
+        seen["fig"] = fig
+        return save(fig, path, **kw)
+
+    monkeypatch.setattr(plot, "save_figure", keep)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rc = cli.main(list(argv))
+    _, err = capsys.readouterr()
+    return rc, seen["fig"], err
+
+
+def _all_axes(fig):
+    return [a for ax in fig.axes for a in (ax, *ax.child_axes)]
+
+
+def _legend_styles(fig):
+    legends = list(fig.legends) + [ax.get_legend() for ax in _all_axes(fig)]
+    out = {}
+    for leg in legends:
+        if leg is None:
+            continue
+        for handle, text in zip(leg.legend_handles, leg.get_texts(), strict=True):
+            out[text.get_text()] = handle
+    return out
+
+
+def _same_style(line, handle):
+    from matplotlib.colors import to_rgba
+
+    if line.get_linestyle() != "None":
+        return handle.get_linestyle() == line.get_linestyle() and to_rgba(
+            handle.get_color()
+        ) == to_rgba(line.get_color())
+    # markers alone (the labelled dots share their mode's colour; invalid points are hollow)
+    if line.get_markerfacecolor() == "none":
+        return handle.get_markerfacecolor() == "none" and to_rgba(
+            handle.get_markeredgecolor()
+        ) == to_rgba(line.get_markeredgecolor())
+    return to_rgba(handle.get_color()) == to_rgba(line.get_color())
+
+
+def assert_every_line_in_the_legend(fig):
+    styles = _legend_styles(fig)
+    assert styles, "no legend"
+    n = 0
+    for ax in _all_axes(fig):
+        for line in ax.get_lines():
+            if line.get_gid() == "reference":
+                continue
+            n += 1
+            assert any(_same_style(line, h) for h in styles.values()), (
+                f"a line ({line.get_gid()}, {line.get_color()}) has no legend entry: "
+                f"{sorted(styles)}"
+            )
+    assert n > 0
+    return styles
+
+
+def assert_labels_do_not_overlap(fig, minimum=4):
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    texts = [t for ax in _all_axes(fig) for t in ax.texts if t.get_visible()]
+    boxes = [t.get_window_extent(renderer) for t in texts]
+    assert len(boxes) >= minimum, f"only {len(boxes)} labels"
+    for i in range(len(boxes)):
+        for k in range(i):
+            assert not boxes[i].overlaps(boxes[k]), (texts[i].get_text(), texts[k].get_text())
+    return [t.get_text() for t in texts]
+
+
+def assert_units_on_every_axis(fig):
+    for ax in fig.axes:  # the insets share their parent's axes
+        if not ax.get_xlabel() and not ax.get_ylabel():
+            continue  # a colour bar
+        for label in (ax.get_xlabel(), ax.get_ylabel()):
+            assert label.rstrip().endswith(")") and "(" in label, f"no unit: {label!r}"
+
+
+@pytest.mark.parametrize("preset", ["generic_hingeless", "bo105"])
+def test_locus_figure_names_colours_labels_and_units(monkeypatch, capsys, tmp_path, preset):
+    rc, fig, err = _figure_of(
+        monkeypatch, capsys, "locus", preset, "--speed", "10:150:10", "-o", str(tmp_path / "l.png")
+    )
+    assert rc == 0, err
+    styles = assert_every_line_in_the_legend(fig)
+    assert {"phugoid", "heave subsidence", "pitch subsidence"} <= set(styles)
+    assert not [s for s in styles if s.startswith("mode ")]
+    texts = assert_labels_do_not_overlap(fig)
+    assert set(texts) <= {f"{v:.0f}" for v in range(10, 151, 10)}
+    assert_units_on_every_axis(fig)
+    title = fig.get_suptitle()
+    assert preset in title and "longitudinal model" in title and "rho 1.225" in title
+    assert "10 to 150 kt" in title
+
+
+def test_conjugate_branches_share_their_mode_colour(monkeypatch, capsys, tmp_path):
+    rc, fig, _ = _figure_of(
+        monkeypatch,
+        capsys,
+        "locus",
+        "generic_hingeless",
+        "--speed",
+        "60:150:10",
+        "--kind",
+        "locus",
+        "-o",
+        str(tmp_path / "l.png"),
+    )
+    assert rc == 0
+    lines = [ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() == "-"]
+    lines = [ln for ln in lines if ln.get_gid() != "reference"]
+    by_name = {}
+    for ln in lines:
+        by_name.setdefault(ln.get_gid(), set()).add(ln.get_color())
+    assert {"phugoid", "short period"} <= set(by_name)
+    assert all(len(c) == 1 for c in by_name.values()), by_name
+    # both branches of each pair are drawn: a line below the real axis for each oscillation
+    for name in ("phugoid", "short period"):
+        assert any(np.all(ln.get_ydata() < 0) for ln in lines if ln.get_gid() == name)
+
+
+def test_nondimensional_locus_over_mu(monkeypatch, capsys, tmp_path):
+    rc, fig, err = _figure_of(
+        monkeypatch,
+        capsys,
+        "locus",
+        "bo105",
+        "--speed",
+        "40:140:10",
+        "--nondim",
+        "--label",
+        "mu",
+        "-o",
+        str(tmp_path / "l.svg"),
+    )
+    assert rc == 0, err
+    locus, damping, frequency = fig.axes
+    assert r"\hat\lambda_{re}" in locus.get_xlabel() and r"\hat\lambda_{im}" in locus.get_ylabel()
+    assert r"\hat t" in frequency.get_ylabel() and "mu" in damping.get_xlabel()
+    texts = assert_labels_do_not_overlap(fig)
+    assert all(len(t) == 4 and t[1] == "." for t in texts), texts  # two decimals: 0.10
+    assert_every_line_in_the_legend(fig)
+    assert_units_on_every_axis(fig)
+
+
+def test_invalid_points_are_marked_not_drawn(monkeypatch, capsys, tmp_path):
+    rc, fig, _ = _figure_of(
+        monkeypatch,
+        capsys,
+        "locus",
+        "generic_hingeless",
+        "--speed",
+        "150:230:20",
+        "-o",
+        str(tmp_path / "l.png"),
+    )
+    assert rc == 1
+    styles = assert_every_line_in_the_legend(fig)
+    assert plot.INVALID_LABEL in styles
+    marked = [ln for ax in fig.axes for ln in ax.get_lines() if ln.get_gid() == "invalid"]
+    assert marked and all(ln.get_markerfacecolor() == "none" for ln in marked)
+    # the damping and frequency lines hold no invalid speed: those are the markers' alone
+    for ax in fig.axes[1:]:
+        bad = {x for ln in ax.get_lines() if ln.get_gid() == "invalid" for x in ln.get_xdata()}
+        assert bad and bad <= {150.0, 170.0, 190.0, 210.0, 230.0}
+        for ln in ax.get_lines():
+            if ln.get_gid() not in ("invalid", "reference"):
+                assert not bad & set(np.asarray(ln.get_xdata(), float)), ln.get_gid()
+
+
+@pytest.mark.parametrize("preset", ["generic_hingeless", "bo105"])
+def test_map_has_title_units_and_marks_invalid_points(monkeypatch, capsys, tmp_path, preset):
+    rc, fig, err = _figure_of(
+        monkeypatch,
+        capsys,
+        "map",
+        preset,
+        "--speed",
+        "100",
+        "--x",
+        "rotor.lambda_beta=1.0:1.2:0.05",
+        "--y",
+        "tailplane.volume_ratio=0:0.2:0.05",
+        "-o",
+        str(tmp_path / "m.png"),
+    )
+    assert rc == 0, err
+    ax = fig.axes[0]
+    assert preset in ax.get_title() and "longitudinal model" in ax.get_title()
+    assert "100 kt" in ax.get_title() and "rho" in ax.get_title()
+    assert_units_on_every_axis(fig)
+    # a map with invalid points marks them, in its legend
+    x, y = np.linspace(0, 1, 5), np.linspace(0, 1, 4)
+    z = x[:, None] - 0.5 + 0 * y[None, :]
+    valid = np.ones(z.shape, bool)
+    valid[1, 2] = valid[3, 0] = False
+    fig2 = plot.new_figure()
+    plot.stability_map(
+        fig2.add_subplot(1, 1, 1), x, y, z, valid=valid, xlabel="x (m)", ylabel="y (m)"
+    )
+    styles = assert_every_line_in_the_legend(fig2)
+    assert plot.INVALID_LABEL in styles
+    (marked,) = [ln for ln in fig2.axes[0].get_lines() if ln.get_gid() == "invalid"]
+    assert sorted(zip(marked.get_xdata(), marked.get_ydata(), strict=True)) == [
+        (x[1], y[2]),
+        (x[3], y[0]),
+    ]
+
+
+def test_fig5_12_legend_labels_and_title(fig512):
+    fig = fig512["figure"]
+    styles = assert_every_line_in_the_legend(fig)
+    assert any("with tailplane" in s for s in styles) and any("without" in s for s in styles)
+    texts = assert_labels_do_not_overlap(fig)
+    assert set(texts) <= {"0.10", "0.20", "0.30", "0.35"}
+    assert_units_on_every_axis(fig)
+    title = fig.get_suptitle()
+    assert "generic_hingeless" in title and "longitudinal model" in title and "rho" in title
+
+
+def test_bo105_fig5_12_without_warnings():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = plot.fig5_12(None, preset="bo105", mus=np.linspace(0.1, 0.35, 11))
+    fig = out["figure"]
+    assert_every_line_in_the_legend(fig)
+    assert_labels_do_not_overlap(fig)
+    assert "bo105" in fig.get_suptitle()
+
+
+def test_steady_names_keep_a_name_along_a_track_of_one_kind():
+    t = np.linspace(0, 1, 6)
+    tr = np.stack(
+        [
+            -0.1 + 1j * (0.4 + t * 0),
+            -0.1 - 1j * (0.4 + t * 0),
+            np.where(t < 0.5, -2.0 - t, -1.5 + 0.5j),
+            np.where(t < 0.5, -1.0 + t, -1.5 - 0.5j),
+        ],
+        axis=1,
+    )
+    names = np.array(
+        [["phugoid", "phugoid", "pitch subsidence", "heave subsidence"]] * 6, dtype=object
+    )
+    names[4, :2] = "short period"  # the rules waver once along the phugoid's track
+    names[3:, 2:] = "short period"
+    out = plot._steady_names(tr, names)
+    assert list(out[:, 0]) == ["phugoid"] * 6 and list(out[:, 1]) == ["phugoid"] * 6
+    # columns 2, 3 change kind (two real roots -> a pair): the name changes with them
+    assert list(out[:, 2]) == ["pitch subsidence"] * 3 + ["short period"] * 3
+    assert list(out[:, 3]) == ["heave subsidence"] * 3 + ["short period"] * 3

@@ -29,13 +29,47 @@ from jaxheli.cli._common import (
     make_flights,
     parse_speeds,
 )
-from jaxheli.cli._roots import MODELS, TRIM_FIELDS, _analyse_fn, point_status
+from jaxheli.cli._roots import (
+    JSON_UNITS,
+    MODELS,
+    TRIM_FIELDS,
+    _analyse_fn,
+    _mode_labels,
+    _root_rows,
+    point_status,
+)
 
 FORMATS = ("json", "npz", "mat")
+#: What each root carries, in the order of the ``roots_*`` arrays of npz and mat files.
+ROOT_KEYS = ("real_1_s", "imag_rad_s", "damping_ratio", "natural_frequency_rad_s", "period_s",
+             "time_to_half_s", "time_to_double_s")  # fmt: skip
 
 
-def model_data(heli, flight, kt, model, code: int, kind: str) -> dict:
-    """Arrays and names of one linear model (plain Python and NumPy)."""
+def _arrays(data: dict) -> dict:
+    """The named arrays of npz and mat files: the matrices, the names and units, the trim as
+    ``trim_names`` / ``trim_values`` / ``trim_units``, the roots as ``roots`` (complex)
+    with one ``root_<quantity>`` array each (NaN where a time does not apply) and
+    ``root_modes``, and the point's validity code ``reasons`` (:mod:`jaxheli.validity`)."""
+    out = {k: data[k] for k in ("A", "B", "C", "D")}
+    for k in ("states", "state_units", "inputs", "input_units", "outputs", "output_units"):
+        out[k] = np.array(data[k], dtype=str)
+    out["trim_names"] = np.array(list(data["trim"]), dtype=str)
+    out["trim_values"] = np.array(list(data["trim"].values()), dtype=float)
+    out["trim_units"] = np.array([data["trim_units"][k] for k in data["trim"]], dtype=str)
+    roots = data["roots"]
+    out["roots"] = np.array([complex(r["real_1_s"], r["imag_rad_s"]) for r in roots], complex)
+    for k in ROOT_KEYS[2:]:
+        out[f"root_{k}"] = np.array([np.nan if r[k] is None else r[k] for r in roots], float)
+    out["root_modes"] = np.array([r["mode"] for r in roots], dtype=str)
+    out["reasons"] = np.array(data["reasons"], dtype=np.int64)  # the validity code, 0 = valid
+    return out
+
+
+def model_data(heli, flight, kt, model, code: int, kind: str, lam=None) -> dict:
+    """Arrays and names of one linear model (plain Python and NumPy): the matrices with the
+    names and units of states, inputs and outputs, the flight condition, the trim (with
+    units), the point's validity and, given its roots ``lam``, each root with its damping
+    ratio, natural frequency, period, times to half and double (s) and mode name."""
     from jaxheli import validity
     from jaxheli.linear._statespace import units_of
 
@@ -65,7 +99,22 @@ def model_data(heli, flight, kt, model, code: int, kind: str) -> dict:
         "valid": code == 0,
         "reasons": code,
         "reason_names": validity.reason_names(code),
+        "roots": []
+        if lam is None
+        else _root_rows(lam, _mode_labels(model, np.asarray(lam), float(flight.speed))),
+        "root_units": {k: v for k, v in JSON_UNITS.items() if k in ROOT_KEYS},
     }
+
+
+#: Entries of the model data that npz and mat files hold as arrays (the rest is ``meta``).
+ARRAY_KEYS = ("A", "B", "C", "D", "states", "state_units", "inputs", "input_units", "outputs",
+              "output_units", "roots")  # fmt: skip
+
+
+def _meta(data: dict) -> dict:
+    """What npz and mat files keep as JSON text in ``meta``: all but the arrays (the trim,
+    its units, the flight condition, the validity, the root units)."""
+    return {k: v for k, v in data.items() if k not in ARRAY_KEYS}
 
 
 def _json_bytes(data: dict) -> bytes:
@@ -74,10 +123,8 @@ def _json_bytes(data: dict) -> bytes:
 
 
 def _npz_bytes(data: dict) -> bytes:
-    arrays = {k: data[k] for k in ("A", "B", "C", "D")}
-    for k in ("states", "state_units", "inputs", "input_units", "outputs", "output_units"):
-        arrays[k] = np.array(data[k], dtype=str)
-    meta = {k: v for k, v in data.items() if k not in arrays}
+    arrays = _arrays(data)
+    meta = _meta(data)
     arrays["meta"] = np.array(json.dumps(meta))
     buf = io.BytesIO()
     np.savez(buf, **arrays)
@@ -91,10 +138,8 @@ def _mat_bytes(data: dict) -> bytes:
         raise InputError(
             "--format mat needs SciPy: pip install scipy (or export json or npz)"
         ) from None
-    mdict = {k: data[k] for k in ("A", "B", "C", "D")}
-    for k in ("states", "state_units", "inputs", "input_units", "outputs", "output_units"):
-        mdict[k] = np.array(data[k], dtype=object)
-    mdict["meta"] = json.dumps({k: v for k, v in data.items() if k not in mdict})
+    mdict = {k: v.astype(object) if v.dtype.kind == "U" else v for k, v in _arrays(data).items()}
+    mdict["meta"] = json.dumps(_meta(data))
     buf = io.BytesIO()
     savemat(buf, mdict)
     return buf.getvalue()
@@ -122,9 +167,9 @@ def cmd_export(args) -> int:
         raise InputError(f"--speed {args.speed}: export is at one speed, got {len(speeds)}")
     heli = load_helicopter(args.helicopter)
     (flight,) = make_flights(speeds, args.density, args.climb_angle)
-    model, _, code = _analyse_fn(args.model)(heli, flight)
+    model, lam, code = _analyse_fn(args.model)(heli, flight)
     code = point_status(model, code)
-    data = model_data(heli, flight, speeds[0], model, code, args.model)
+    data = model_data(heli, flight, speeds[0], model, code, args.model, np.asarray(lam))
     writer = {"json": _json_bytes, "npz": _npz_bytes, "mat": _mat_bytes}[fmt]
     try:
         atomic_write_bytes(args.output, writer(data))

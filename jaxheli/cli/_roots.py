@@ -220,6 +220,8 @@ def _fit(x: float, width: int = 8) -> str:
     return text if len(text) <= width else f"{x:>{width}.2e}"
 
 
+#: A unit as it ends a column name: ``theta0_rad``, ``torque_N_m``.
+UNIT_SUFFIX = {"rad": "rad", "-": "nondim", "N": "N", "N m": "N_m"}
 #: Trim quantities in the machine-readable outputs: (field of Trim, unit).
 TRIM_FIELDS = (
     ("theta0", "rad"), ("theta0_75", "rad"), ("B1", "rad"), ("A1", "rad"), ("theta_t", "rad"),
@@ -229,12 +231,22 @@ TRIM_FIELDS = (
 )  # fmt: skip
 #: Output formats of ``--format``.
 FORMATS = ("table", "csv", "json")
-#: Columns of ``--format csv``: one row a root.
+#: Columns of ``--format csv``: one row a root, the unit in each name; the point's flight
+#: condition, validity and trim repeated on each of its rows.
 CSV_COLUMNS = (
-    "speed_kt", "speed_m_s", "mu", "model", "valid", "reasons", "reason_names", "root",
-    "real_1_s", "imag_rad_s", "damping_ratio", "natural_frequency_rad_s", "period_s",
+    "speed_kt", "speed_m_s", "mu", "density_kg_m3", "climb_angle_rad", "model", "valid",
+    "reasons", "reason_names", "trim_converged",
+    *(f"trim_{f}_{UNIT_SUFFIX[u]}" for f, u in TRIM_FIELDS),
+    "root", "real_1_s", "imag_rad_s", "damping_ratio", "natural_frequency_rad_s", "period_s",
     "time_to_half_s", "time_to_double_s", "mode",
 )  # fmt: skip
+#: Units of the JSON output's plain numbers (the trim and derivatives carry their own).
+JSON_UNITS = {
+    "speed_kt": "kt", "speed_m_s": "m/s", "mu": "-", "density_kg_m3": "kg/m^3",
+    "climb_angle_rad": "rad", "real_1_s": "1/s", "imag_rad_s": "rad/s", "damping_ratio": "-",
+    "natural_frequency_rad_s": "rad/s", "period_s": "s", "time_to_half_s": "s",
+    "time_to_double_s": "s", "A": "SI (m/s, rad, rad/s per state)", "B": "SI per rad of input",
+}  # fmt: skip
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -311,13 +323,21 @@ def point_record(heli, flight, kt, model, lam, code: int, kind: str) -> dict:
     }
 
 
-def _csv_rows(record: dict) -> list[list]:
-    head = [record["speed_kt"], record["speed_m_s"], record["mu"], record["model"],
-            int(record["valid"]), record["reasons"], ";".join(record["reason_names"])]  # fmt: skip
+def _csv_rows(record: dict) -> list[dict]:
+    """The rows of one point for ``--format csv``: a dict a root, keyed by
+    :data:`CSV_COLUMNS`; numbers as ``repr`` (exact round trip), a time that does not apply
+    empty."""
+    trim = record["trim"]
+    head = {k: record[k] for k in CSV_COLUMNS[:5]} | {"model": record["model"]}
+    head |= {"valid": int(record["valid"]), "reasons": record["reasons"],
+             "reason_names": ";".join(record["reason_names"]),
+             "trim_converged": int(trim["converged"])}  # fmt: skip
+    for f, u in TRIM_FIELDS:
+        head[f"trim_{f}_{UNIT_SUFFIX[u]}"] = repr(trim[f]["value"])
     rows = []
     for i, root in enumerate(record["roots"]):
-        values = [root[c] for c in CSV_COLUMNS[8:-1]]
-        rows.append(head + [i, *("" if v is None else repr(v) for v in values), root["mode"]])
+        values = {c: "" if root[c] is None else repr(root[c]) for c in CSV_COLUMNS[-8:-1]}
+        rows.append(head | {"root": i} | values | {"mode": root["mode"]})
     return rows
 
 
@@ -332,15 +352,13 @@ def _machine_readable(args, heli, speeds, flights, analyse) -> dict:
         codes[kt] = code = point_status(model, code)
         records.append(point_record(heli, flight, kt, model, lam, code, args.model))
     if args.format == "json":
-        doc = {"helicopter": heli.name, "model": args.model, "units": {
-            "speed_kt": "kt", "speed_m_s": "m/s", "real_1_s": "1/s", "imag_rad_s": "rad/s",
-            "A": "SI (m/s, rad, rad/s per state)", "B": "SI per rad of input"},
-            "points": records}  # fmt: skip
+        doc = {"helicopter": heli.name, "model": args.model, "units": JSON_UNITS,
+               "points": records}  # fmt: skip
         json.dump(doc, sys.stdout, indent=1)
         sys.stdout.write("\n")
     else:
-        writer = csv.writer(sys.stdout, lineterminator="\n")
-        writer.writerow(CSV_COLUMNS)
+        writer = csv.DictWriter(sys.stdout, CSV_COLUMNS, lineterminator="\n")
+        writer.writeheader()
         for record in records:
             writer.writerows(_csv_rows(record))
     return codes
