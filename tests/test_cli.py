@@ -374,6 +374,63 @@ def test_roots_csv_round_trips_by_column_name(capsys):
     float(rows[0]["real_1_s"]), float(rows[0]["natural_frequency_rad_s"])
 
 
+def test_roots_csv_rows_hold_flight_trim_and_root_quantities(capsys):
+    import csv
+    import io
+    import json
+
+    rc, out, err = run(capsys, "roots", "bo105", "--speed", "20,40", "--format", "csv")
+    assert rc == 0, err
+    rows = list(csv.DictReader(io.StringIO(out)))
+    assert list(rows[0]) == list(cli_roots.CSV_COLUMNS)
+    rc, out, _ = run(capsys, "roots", "bo105", "--speed", "20,40", "--format", "json")
+    doc = json.loads(out)
+    assert doc["units"]["period_s"] == "s" and doc["units"]["damping_ratio"] == "-"
+    by_point = [[r for r in rows if float(r["speed_kt"]) == p["speed_kt"]] for p in doc["points"]]
+    for point, point_rows in zip(doc["points"], by_point, strict=True):
+        assert len(point_rows) == len(point["roots"]) == 4
+        for row, root in zip(point_rows, point["roots"], strict=True):
+            assert float(row["density_kg_m3"]) == point["density_kg_m3"] == 1.225
+            assert float(row["climb_angle_rad"]) == point["climb_angle_rad"]
+            assert row["reasons"] == "0" and row["trim_converged"] == "1"
+            assert float(row["trim_theta0_rad"]) == point["trim"]["theta0"]["value"]
+            assert float(row["trim_thrust_N"]) == point["trim"]["thrust"]["value"]
+            assert float(row["trim_torque_N_m"]) == point["trim"]["torque"]["value"]
+            for key in ("real_1_s", "imag_rad_s", "damping_ratio", "natural_frequency_rad_s"):
+                assert float(row[key]) == root[key]
+            for key in ("period_s", "time_to_half_s", "time_to_double_s"):
+                assert (row[key] == "") == (root[key] is None)
+                if root[key] is not None:
+                    assert float(row[key]) == root[key]
+            assert row["mode"] == root["mode"]
+
+
+def test_export_holds_the_roots_trim_and_validity(capsys, tmp_path):
+    import json
+
+    paths = {fmt: tmp_path / f"m.{fmt}" for fmt in ("json", "npz")}
+    for path in paths.values():
+        rc, _, err = run(capsys, "export", "bo105", "--speed", "40", "-o", str(path))
+        assert rc == 0, err
+    model, lam, _ = cli_roots._analyse_fn()(jaxheli.presets.load("bo105"),
+                                            jaxheli.Flight.from_knots(40.0))  # fmt: skip
+    lam = np.asarray(lam)
+    data = json.loads(paths["json"].read_text())
+    assert [complex(r["real_1_s"], r["imag_rad_s"]) for r in data["roots"]] == lam.tolist()
+    assert data["root_units"]["natural_frequency_rad_s"] == "rad/s"
+    assert data["reasons"] == 0 and data["valid"] is True
+    assert {r["mode"] for r in data["roots"]} >= {"phugoid"}
+    with np.load(paths["npz"]) as z:
+        np.testing.assert_array_equal(z["roots"], lam)
+        np.testing.assert_allclose(z["root_damping_ratio"], jaxheli.damping_ratio(lam))
+        np.testing.assert_allclose(z["root_natural_frequency_rad_s"], np.abs(lam))
+        assert z["root_modes"].tolist() == [r["mode"] for r in data["roots"]]
+        trim = dict(zip(z["trim_names"].tolist(), z["trim_values"].tolist(), strict=True))
+        units = dict(zip(z["trim_names"].tolist(), z["trim_units"].tolist(), strict=True))
+        assert trim["theta0"] == float(model.trim.theta0) and units["thrust"] == "N"
+        assert int(z["reasons"]) == 0
+
+
 @pytest.mark.parametrize("fmt", ["json", "npz", "mat"])
 def test_export_writes_the_model_with_names_and_units(capsys, tmp_path, fmt):
     import json

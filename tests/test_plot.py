@@ -345,10 +345,13 @@ def assert_labels_do_not_overlap(fig, minimum=4):
 
 
 def assert_units_on_every_axis(fig):
-    for ax in fig.axes:  # the insets share their parent's axes
-        if not ax.get_xlabel() and not ax.get_ylabel():
-            continue  # a colour bar
-        for label in (ax.get_xlabel(), ax.get_ylabel()):
+    """Every axis label of ``fig`` (the insets share their parent's) ends with its unit in
+    parentheses; the plots (not the colour bars) label both axes."""
+    for ax in fig.axes:
+        labels = [lb for lb in (ax.get_xlabel(), ax.get_ylabel()) if lb]
+        if not hasattr(ax, "_colorbar"):
+            assert len(labels) == 2, f"an unlabelled axis: {labels}"
+        for label in labels:
             assert label.rstrip().endswith(")") and "(" in label, f"no unit: {label!r}"
 
 
