@@ -93,7 +93,9 @@ def need_matplotlib() -> None:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise InputError("drawing needs matplotlib: pip install 'jaxheli[plot]'") from None
+        from jaxheli.plot import install_hint
+
+        raise InputError(f"drawing needs matplotlib: {install_hint()}") from None
 
 
 def model_fn(model: str):
@@ -156,8 +158,9 @@ def finish(res, args, what: str) -> int:
             if v
         )
         print(
-            f"{PROG}: {res.n_invalid} of {res.n_points} points invalid ({why}): left out of "
-            "the figure (jaxheli.validity lists the reasons)",
+            f"{PROG}: {res.n_invalid} of {res.n_points} points invalid ({why}): marked with "
+            "hollow grey markers in the figure, not drawn as results (jaxheli.validity lists "
+            "the reasons)",
             file=sys.stderr,
         )
         return 1

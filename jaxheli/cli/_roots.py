@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 
+from jaxheli._numerics import format_number as _num
 from jaxheli.cli._common import (
     InputError,
     add_flight_options,
@@ -57,8 +58,8 @@ def _analyse_fn(kind: str = "longitudinal"):
 
 def _fmt_root(lam: complex, zeta: float, paired: bool) -> str:
     if paired:
-        return f"{lam.real:.4g}+/-{abs(lam.imag):.4g}j (zeta {zeta:.3g})"
-    return f"{lam.real:.4g} (zeta {zeta:.3g})"
+        return f"{_num(lam.real, '.4g')}+/-{_num(abs(lam.imag), '.4g')}j (zeta {_num(zeta, '.3g')})"
+    return f"{_num(lam.real, '.4g')} (zeta {_num(zeta, '.3g')})"
 
 
 def _group_roots(lam) -> list[tuple[complex, bool]]:
@@ -114,33 +115,15 @@ def _report(
 
     t = model.trim
     mu = float(flight.advance_ratio(heli))
-    converged = bool(t.converged)
     lines = [
         "=" * 78,
         f"{heli.name}: V = {kt:g} kt = {flight.speed:.4g} m/s, mu = {mu:.4f}, "
         f"rho = {flight.density:g} kg/m^3, climb angle = {math.degrees(flight.climb_angle):g} deg",
         "=" * 78,
     ]
-    status = "converged" if converged else "NOT CONVERGED"
-    lines.append(f"trim: {status} (residual {float(t.residual):.3g})")
+    lines.append(f"trim: {t.status()}")
     lines += _validity_lines(code)
-    lines += [
-        f"  collective theta0   {_deg(t.theta0):10.4f} deg  "
-        f"(theta0_75 {_deg(t.theta0_75):.4f} deg)",
-        f"  cyclic B1           {_deg(t.B1):10.4f} deg",
-        f"  pitch attitude      {_deg(t.pitch_attitude):10.4f} deg  "
-        f"(alpha above the flight path {_deg(t.alpha):.4f} deg)",
-        f"  flapping a0, a1, b1 {_deg(t.a0):10.4f} {_deg(t.a1):10.4f} {_deg(t.b1):10.4f} deg",
-        f"  inflow lambda_i     {float(t.lambda_i):10.6f}",
-        f"  thrust              {float(t.thrust):10.1f} N",
-    ]
-    if kind != "longitudinal":
-        lines += [
-            f"  lateral cyclic A1   {_deg(t.A1):10.4f} deg",
-            f"  pedal theta_t       {_deg(t.theta_t):10.4f} deg",
-            f"  bank angle          {_deg(t.bank_angle):10.4f} deg  "
-            f"(roll attitude {_deg(t.roll_attitude):.4f} deg)",
-        ]
+    lines.append(t.table(lateral=kind != "longitudinal"))
     if kind == "longitudinal":
         lines += ["", "derivatives (wind axes, per unit mass / Iyy):", model.derivatives.table()]
     elif kind == "lateral":
@@ -204,8 +187,8 @@ def _mode_labels(model, lam, speed: float) -> list[str]:
 
 def _summary_header() -> str:
     return (
-        f"{'kt':>7} {'m/s':>8} {'mu':>7} {'theta0':>8} {'pitch':>8}  {'trim':<13} "
-        f"{'validity':<18} roots (1/s, damping ratio)"
+        f"{'kt':>7} {'m/s':>8} {'mu':>7} {'theta0 deg':>11} {'pitch deg':>11}  {'trim':<13} "
+        f"{'validity':<18} roots (1/s; damping ratio)"
     )
 
 
@@ -224,7 +207,7 @@ def _summary_line(heli, flight, kt, model, lam, code: int = 0) -> str:
     valid = "+".join(validity.reason_names(code)) or "valid"
     return (
         f"{kt:>7g} {float(flight.speed):>8.3f} {float(flight.advance_ratio(heli)):>7.4f} "
-        f"{_fit(_deg(t.theta0))} {_fit(_deg(t.pitch_attitude))}  {status:<13} {valid:<18} "
+        f"{_fit(_deg(t.theta0), 11)} {_fit(_deg(t.pitch_attitude), 11)}  {status:<13} {valid:<18} "
         + ", ".join(pieces)
     )
 
@@ -232,10 +215,12 @@ def _summary_line(heli, flight, kt, model, lam, code: int = 0) -> str:
 def _fit(x: float, width: int = 8) -> str:
     """``x`` with three decimals in ``width`` characters, or in 3 significant digits where
     that does not fit (absurd values of invalid points keep the columns aligned)."""
-    text = f"{x:>{width}.3f}"
+    text = f"{_num(x, '.3f'):>{width}}"
     return text if len(text) <= width else f"{x:>{width}.2e}"
 
 
+#: A unit as it ends a column name: ``theta0_rad``, ``torque_N_m``.
+UNIT_SUFFIX = {"rad": "rad", "-": "nondim", "N": "N", "N m": "N_m"}
 #: Trim quantities in the machine-readable outputs: (field of Trim, unit).
 TRIM_FIELDS = (
     ("theta0", "rad"), ("theta0_75", "rad"), ("B1", "rad"), ("A1", "rad"), ("theta_t", "rad"),
@@ -245,12 +230,22 @@ TRIM_FIELDS = (
 )  # fmt: skip
 #: Output formats of ``--format``.
 FORMATS = ("table", "csv", "json")
-#: Columns of ``--format csv``: one row a root.
+#: Columns of ``--format csv``: one row a root, the unit in each name; the point's flight
+#: condition, validity and trim repeated on each of its rows.
 CSV_COLUMNS = (
-    "speed_kt", "speed_m_s", "mu", "model", "valid", "reasons", "reason_names", "root",
-    "real_1_s", "imag_rad_s", "damping_ratio", "natural_frequency_rad_s", "period_s",
+    "speed_kt", "speed_m_s", "mu", "density_kg_m3", "climb_angle_rad", "model", "valid",
+    "reasons", "reason_names", "trim_converged",
+    *(f"trim_{f}_{UNIT_SUFFIX[u]}" for f, u in TRIM_FIELDS),
+    "root", "real_1_s", "imag_rad_s", "damping_ratio", "natural_frequency_rad_s", "period_s",
     "time_to_half_s", "time_to_double_s", "mode",
 )  # fmt: skip
+#: Units of the JSON output's plain numbers (the trim and derivatives carry their own).
+JSON_UNITS = {
+    "speed_kt": "kt", "speed_m_s": "m/s", "mu": "-", "density_kg_m3": "kg/m^3",
+    "climb_angle_rad": "rad", "real_1_s": "1/s", "imag_rad_s": "rad/s", "damping_ratio": "-",
+    "natural_frequency_rad_s": "rad/s", "period_s": "s", "time_to_half_s": "s",
+    "time_to_double_s": "s", "A": "SI (m/s, rad, rad/s per state)", "B": "SI per rad of input",
+}  # fmt: skip
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -327,13 +322,21 @@ def point_record(heli, flight, kt, model, lam, code: int, kind: str) -> dict:
     }
 
 
-def _csv_rows(record: dict) -> list[list]:
-    head = [record["speed_kt"], record["speed_m_s"], record["mu"], record["model"],
-            int(record["valid"]), record["reasons"], ";".join(record["reason_names"])]  # fmt: skip
+def _csv_rows(record: dict) -> list[dict]:
+    """The rows of one point for ``--format csv``: a dict a root, keyed by
+    :data:`CSV_COLUMNS`; numbers as ``repr`` (exact round trip), a time that does not apply
+    empty."""
+    trim = record["trim"]
+    head = {k: record[k] for k in CSV_COLUMNS[:5]} | {"model": record["model"]}
+    head |= {"valid": int(record["valid"]), "reasons": record["reasons"],
+             "reason_names": ";".join(record["reason_names"]),
+             "trim_converged": int(trim["converged"])}  # fmt: skip
+    for f, u in TRIM_FIELDS:
+        head[f"trim_{f}_{UNIT_SUFFIX[u]}"] = repr(trim[f]["value"])
     rows = []
     for i, root in enumerate(record["roots"]):
-        values = [root[c] for c in CSV_COLUMNS[8:-1]]
-        rows.append(head + [i, *("" if v is None else repr(v) for v in values), root["mode"]])
+        values = {c: "" if root[c] is None else repr(root[c]) for c in CSV_COLUMNS[-8:-1]}
+        rows.append(head | {"root": i} | values | {"mode": root["mode"]})
     return rows
 
 
@@ -348,15 +351,13 @@ def _machine_readable(args, heli, speeds, flights, analyse) -> dict:
         codes[kt] = code = point_status(model, code)
         records.append(point_record(heli, flight, kt, model, lam, code, args.model))
     if args.format == "json":
-        doc = {"helicopter": heli.name, "model": args.model, "units": {
-            "speed_kt": "kt", "speed_m_s": "m/s", "real_1_s": "1/s", "imag_rad_s": "rad/s",
-            "A": "SI (m/s, rad, rad/s per state)", "B": "SI per rad of input"},
-            "points": records}  # fmt: skip
+        doc = {"helicopter": heli.name, "model": args.model, "units": JSON_UNITS,
+               "points": records}  # fmt: skip
         json.dump(doc, sys.stdout, indent=1)
         sys.stdout.write("\n")
     else:
-        writer = csv.writer(sys.stdout, lineterminator="\n")
-        writer.writerow(CSV_COLUMNS)
+        writer = csv.DictWriter(sys.stdout, CSV_COLUMNS, lineterminator="\n")
+        writer.writeheader()
         for record in records:
             writer.writerows(_csv_rows(record))
     return codes
