@@ -12,7 +12,8 @@ optimised helicopter) and ``DIR/checkpoint.npz`` (``--resume`` continues from it
 ``jaxheli demo`` does this for the built-in hingeless helicopter over 0-140 kt.
 
 Exit status: 0 when the result meets every check at every speed, 1 when it does not
-(infeasible, or outside the quasi-static flapping model), 2 on bad input (one line on stderr
+(infeasible, outside the quasi-static flapping model, or a speed invalid by
+:mod:`jaxheli.validity`), 2 on bad input (one line on stderr
 starting with ``jaxheli: error:``), 130 when interrupted.
 """
 
@@ -253,7 +254,8 @@ def run(args: argparse.Namespace, heli: Any, space: Any, goal: Any) -> int:
         goal: the goal.
 
     Returns:
-        The exit status: 0 when feasible and inside the model, 1 otherwise.
+        The exit status: 0 when feasible, inside the model and valid at every speed, 1
+        otherwise.
 
     Raises:
         InputError: for settings the solver refuses (one line).
@@ -302,7 +304,7 @@ def run(args: argparse.Namespace, heli: Any, space: Any, goal: Any) -> int:
     if args.out is not None:
         rj, ht = result.save(args.out)
         print(f"wrote {rj} and {ht}")
-    return 0 if (result.feasible and not result.outside_model) else 1
+    return 0 if (result.feasible and not result.outside_model and result.after.all_valid) else 1
 
 
 def _checkpoint_note(out) -> str:
