@@ -1188,7 +1188,7 @@ def place_roots(
         ValueError: for a setting given twice with different values, settings out of range,
             a design space and goal of different models, goal costs for parameters the design
             does not vary, or a damaged or foreign checkpoint (:class:`CheckpointError`).
-        TypeError: for an unknown keyword or a design of the wrong type.
+        TypeError: for an unknown keyword, or a design or goal of the wrong type.
     """
     from optim.plant import is_plant, place_roots_plant
 
@@ -1199,6 +1199,8 @@ def place_roots(
             **settings,
         )  # fmt: skip
     t_start = time.perf_counter()
+    if not isinstance(goal, Goal):
+        raise TypeError(f"a helicopter's goal must be an optim.Goal, got {type(goal).__name__}")
     solver, stopping, checkpointing = resolve(
         solver, stopping, checkpointing, config=config, **settings
     )

@@ -105,3 +105,8 @@ def test_design_is_a_pytree_part_and_caches_are_bounded():
 
     for fn in (solver._compiled, solver._points_fn, solver._evaluate_fn, plant._compiled):
         assert fn.cache_info().maxsize is not None
+
+
+def test_a_helicopter_needs_a_goal():
+    with pytest.raises(TypeError, match="optim.Goal"):
+        optim.place_roots(HELI, SPACE, optim.SpectralAbscissa())
