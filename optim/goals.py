@@ -314,7 +314,11 @@ class Goal:
         return tuple(v / KNOT for v in self.speeds)
 
     def flights(self) -> Flight:
-        """A batched :class:`jaxheli.Flight` over the goal's speeds."""
+        """The flight conditions of the goal.
+
+        Returns:
+            A batched :class:`jaxheli.Flight` over the goal's speeds.
+        """
         return Flight(
             speed=jnp.asarray(self.speeds),
             climb_angle=jnp.full(self.n_speeds, float(self.climb_angle)),
@@ -323,7 +327,11 @@ class Goal:
 
     # ---- split into static structure and traced data
     def structure(self) -> GoalStructure:
-        """The hashable part (which terms exist): one compilation per structure."""
+        """The hashable part (which terms exist): one compilation per structure.
+
+        Returns:
+            The :class:`GoalStructure`.
+        """
         return GoalStructure(
             model=self.model,
             n_speeds=self.n_speeds,
@@ -342,7 +350,11 @@ class Goal:
 
     def data(self) -> dict[str, jax.Array]:
         """The numbers (thresholds, weights, targets): traced, so changing them does not
-        recompile."""
+        recompile.
+
+        Returns:
+            Arrays by name.
+        """
         f = float
         d = {
             "zeta_min": f(self.zeta_min or 0.0),
@@ -374,7 +386,11 @@ class Goal:
         }
 
     def to_dict(self) -> dict:
-        """Plain description (for the result file); the user objective by name only."""
+        """Plain description (for the result file); the user objective by name only.
+
+        Returns:
+            A JSON-able dict.
+        """
         out = {
             "model": self.model,
             "speeds_m_s": list(self.speeds),

@@ -746,11 +746,22 @@ class Result:
         }
 
     def to_json(self) -> str:
-        """:meth:`to_dict` as strict JSON (non-finite numbers as ``null``)."""
+        """:meth:`to_dict` as strict JSON (non-finite numbers as ``null``).
+
+        Returns:
+            The JSON text.
+        """
         return json.dumps(_clean(self.to_dict()), indent=1, allow_nan=False)
 
     def save(self, out_dir: str | Path) -> tuple[Path, Path]:
-        """Write ``result.json`` and ``helicopter.toml`` (atomically) into ``out_dir``."""
+        """Write ``result.json`` and ``helicopter.toml`` (atomically) into ``out_dir``.
+
+        Args:
+            out_dir: the folder (created if missing).
+
+        Returns:
+            The two paths written.
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         rj = out / "result.json"
