@@ -1005,7 +1005,9 @@ def place_roots_plant(
     )
     if checkpointing.directory is not None:
         raise ValueError("checkpoints are written for helicopter runs only, not for plants")
-    feedback = design.space.feedback if isinstance(design, Design) else design
+    feedback = design
+    if isinstance(design, Design):
+        feedback = design.space.feedback if isinstance(design.space, PlantSpace) else design.space
     feedback = OutputFeedback() if feedback is None else feedback
     if not isinstance(feedback, OutputFeedback):
         raise TypeError(
