@@ -746,11 +746,22 @@ class Result:
         }
 
     def to_json(self) -> str:
-        """:meth:`to_dict` as strict JSON (non-finite numbers as ``null``)."""
+        """:meth:`to_dict` as strict JSON (non-finite numbers as ``null``).
+
+        Returns:
+            The JSON text.
+        """
         return json.dumps(_clean(self.to_dict()), indent=1, allow_nan=False)
 
     def save(self, out_dir: str | Path) -> tuple[Path, Path]:
-        """Write ``result.json`` and ``helicopter.toml`` (atomically) into ``out_dir``."""
+        """Write ``result.json`` and ``helicopter.toml`` (atomically) into ``out_dir``.
+
+        Args:
+            out_dir: the folder (created if missing).
+
+        Returns:
+            The two paths written.
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         rj = out / "result.json"
@@ -1188,7 +1199,7 @@ def place_roots(
         ValueError: for a setting given twice with different values, settings out of range,
             a design space and goal of different models, goal costs for parameters the design
             does not vary, or a damaged or foreign checkpoint (:class:`CheckpointError`).
-        TypeError: for an unknown keyword or a design of the wrong type.
+        TypeError: for an unknown keyword, or a design or goal of the wrong type.
     """
     from optim.plant import is_plant, place_roots_plant
 
@@ -1199,6 +1210,8 @@ def place_roots(
             **settings,
         )  # fmt: skip
     t_start = time.perf_counter()
+    if not isinstance(goal, Goal):
+        raise TypeError(f"a helicopter's goal must be an optim.Goal, got {type(goal).__name__}")
     solver, stopping, checkpointing = resolve(
         solver, stopping, checkpointing, config=config, **settings
     )
