@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -231,19 +230,6 @@ class _ProgressLine:
             self.stream.flush()
 
 
-def _use_compile_cache(path) -> None:
-    if not path:
-        return
-    import jax
-
-    try:
-        Path(path).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"--compile-cache {path}: {exc.strerror or exc}") from None
-    jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
-
-
 def run(args: argparse.Namespace, heli: Any, space: Any, goal: Any) -> int:
     """Optimise, print the summary and timings, and write the result files.
 
@@ -262,8 +248,6 @@ def run(args: argparse.Namespace, heli: Any, space: Any, goal: Any) -> int:
         Interrupted: on Ctrl-C (naming the last checkpoint).
     """
     import optim
-
-    _use_compile_cache(getattr(args, "compile_cache", None))
 
     print(
         f"{heli.name}, {goal.model} model: {goal.n_speeds} speed(s) "
@@ -366,7 +350,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
         checkpoint_every=50,
         resume=False,
         quiet=args.quiet,
-        compile_cache=args.compile_cache,
     )
     print(
         "demo: place the longitudinal roots of generic_hingeless (zeta >= 0.35, Re <= -0.05 "
@@ -399,14 +382,6 @@ def _add_common(sp) -> None:
         help="write result.json, helicopter.toml and checkpoint.npz here",
     )
     sp.add_argument("--quiet", action="store_true", help="no progress line")
-    sp.add_argument(
-        "--compile-cache",
-        metavar="DIR",
-        default=os.environ.get("JAXHELI_COMPILE_CACHE"),
-        help="keep XLA compilations in DIR (JAX's persistent cache; default "
-        "$JAXHELI_COMPILE_CACHE, else none): later runs of the same problem skip most of "
-        "the compilation",
-    )
 
 
 def register(sub: Any) -> None:

@@ -182,6 +182,8 @@ def test_sweep_reports_reasons_counts_and_where(toy_sweep, tmp_path):
         "high_advance_ratio": 2 * 1,
         "reversed_flow": 0,
         "flap_bandwidth": 0,
+        "parameter_out_of_range": 0,  # every leaf within its documented range
+        "blade_stall": 0,  # the toy has no thrust output
     }
     assert res.info["reason_counts"] == counts and res.info["n_invalid"] == 10
     where = res.invalid_points("high_advance_ratio")

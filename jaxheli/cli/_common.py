@@ -316,7 +316,7 @@ def enable_x64() -> None:
 
 CACHE_HELP = (
     "do not keep compiled programs on disk (by default they are kept in $JAXHELI_CACHE_DIR, "
-    "else ~/.cache/jaxheli, so a later run skips XLA's compilation; JAXHELI_CACHE=off "
+    "else ~/.cache/jaxheli, so a later run does not compile them again; JAXHELI_CACHE=off "
     "turns it off for every command)"
 )
 
