@@ -69,9 +69,8 @@ body_derivatives = self_compiling(body_derivatives)
 longitudinal = self_compiling(longitudinal)
 lateral = self_compiling(lateral, static_argnames=("heading",))
 coupled = self_compiling(coupled, static_argnames=("heading", "flapping"))
-coupled_with_flapping = self_compiling(
-    coupled_with_flapping, static_argnames=("heading", "hub_acceleration")
-)
+# hub_acceleration may be traced (a weight in the model), so it is an argument, not static
+coupled_with_flapping = self_compiling(coupled_with_flapping, static_argnames=("heading",))
 
 __all__ = [
     "BODY_STATES",
