@@ -1,19 +1,26 @@
 """Root loci and stability maps with matplotlib (the ``plot`` extra, imported lazily).
 
 * :func:`track_roots`: order the roots of each step of a sweep so that each column follows one
-  mode continuously (a minimal nearest-continuation matcher; see its docstring).
+  mode continuously (a minimal nearest-continuation matcher; see its docstring), and
+  :func:`mode_names_along`: the name of every tracked root (:func:`jaxheli.modes.mode_names`
+  at each step, one name for each stretch of a track that stays complex or real).
 * :func:`root_locus`: real part against imaginary part, points labelled by the swept value
   (advance ratio mu in Bramwell's Fig. 5.12), and :func:`damping_frequency`: damping ratio and
-  natural frequency against speed or any swept parameter.
+  natural frequency against speed or any swept parameter. A mode has one colour
+  (:func:`mode_colors`), on both branches of a conjugate pair; point labels never overlap
+  (:func:`place_labels`); invalid points are hollow grey markers (:data:`INVALID_STYLE`).
 * :func:`stability_map`: the spectral abscissa or the minimum damping ratio over two design
   parameters, as a filled contour map with the stability boundary (the zero contour) drawn.
+* :func:`locus_figure`: the locus beside damping and frequency, one legend for every line, an
+  inset zoomed on slow modes crowded near the origin.
 * :func:`fig5_12`: reproduces Bramwell's Fig. 5.12 (hingeless helicopter with and without
   tailplane, mu 0.1-0.35, non-dimensional roots) and writes it where the caller says;
   ``python -m jaxheli.plot [PATH]`` writes ``PATH`` (default ``fig5_12.png`` in the current
   folder; the repository's copy is ``docs/fig5_12.png``).
 
 Figures are built with :class:`matplotlib.figure.Figure` (no pyplot, no GUI backend) and
-written atomically (:func:`save_figure`).
+written atomically (:func:`save_figure`). Without matplotlib, :func:`install_hint` names the
+command that installs it.
 """
 
 from __future__ import annotations
