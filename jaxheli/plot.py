@@ -818,8 +818,11 @@ def _slow_inset(ax, raw, x, tr, slow, *, names, colors, valid, label_values, lab
     upper = tr[:, slow]
     pts = upper[np.isfinite(upper) & (upper.imag >= -1e-12)]
     x0, x1, y0, y1 = pts.real.min(), pts.real.max(), pts.imag.min(), pts.imag.max()
-    pad_x, pad_y = 0.2 * max(x1 - x0, 1e-6), 0.2 * max(y1 - y0, 1e-6)
-    box = (x0 - pad_x, x1 + pad_x, y0 - pad_y, y1 + pad_y)
+    # neither side much shorter than the other: real roots alone get room above and below
+    half_w = 0.7 * max(x1 - x0, 0.3 * (y1 - y0), 1e-9)
+    half_h = 0.7 * max(y1 - y0, 0.3 * (x1 - x0), 1e-9)
+    mid_x, mid_y = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    box = (mid_x - half_w, mid_x + half_w, mid_y - half_h, mid_y + half_h)
     ax.autoscale_view()
     to_axes = ax.transLimits
     finite = tr[np.isfinite(tr)]

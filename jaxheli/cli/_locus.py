@@ -63,7 +63,8 @@ def cmd_locus(args) -> int:
         path = next(iter(params))
         lam, valid, x, x_label = lam[:, 0], valid[:, 0], params[path], param_label(path)
         A, t_hat, at_speed = A[:, 0], t_hat[:, 0], np.full(len(x), speeds[0])
-        where = f"at {speeds_kt[0]:g} kt, {param_label(path)} {x[0]:.4g} to {x[-1]:.4g}"
+        unit = x_label[len(path) :].strip()
+        where = f"at {speeds_kt[0]:g} kt, {path} {x[0]:.4g} to {x[-1]:.4g} {unit}".rstrip()
         label_format = "{:.4g}"
     else:
         lam, valid = lam.reshape(len(speeds), -1), valid.reshape(len(speeds))
@@ -81,7 +82,7 @@ def cmd_locus(args) -> int:
     # each root named where it is: a mode's name follows its track (a pair splitting into two
     # real roots changes name there), not a rule of speed
     names = mode_names_along(tracked, A, states, at_speed, scale=t_hat if args.nondim else None)
-    kind = "non-dimensional roots lambda_hat" if args.nondim else "roots"
+    kind = r"non-dimensional roots $\hat\lambda = \hat t\,\lambda$" if args.nondim else "roots"
     title = f"{heli.name}: {args.model} model, {kind}, {where}, {flight_text(base)}"
     fig = locus_figure(
         np.where(valid[:, None], tracked, lam),
