@@ -43,11 +43,12 @@ FORMATS = (".png", ".svg", ".pdf")
 METRICS = ("abscissa", "damping")
 
 
-def install_hint(extra: str = "plot") -> str:
+def install_hint(extra: str = "plot", *, root: Path | None = None) -> str:
     """The command that installs the ``extra`` dependencies: ``pip install -e ".[plot]"`` in
-    the source folder when jaxheli runs from a source checkout (a ``pyproject.toml`` beside
-    the package), ``pip install 'jaxheli[plot]'`` otherwise."""
-    root = Path(__file__).resolve().parents[1]
+    the source folder when jaxheli runs from a source checkout (jaxheli's ``pyproject.toml``
+    beside the package; ``root``: the folder to look in, default the package's parent),
+    ``pip install 'jaxheli[plot]'`` otherwise."""
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
     pyproject = root / "pyproject.toml"
     try:
         source = pyproject.is_file() and 'name = "jaxheli"' in pyproject.read_text()

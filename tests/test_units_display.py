@@ -137,3 +137,25 @@ def test_summary_header_and_roots_carry_units():
     assert "theta0 deg" in head and "pitch deg" in head and "(1/s;" in head
     assert _fmt_root(complex(-0.0, 0.0), -0.0, False) == "0 (zeta 0)"
     assert _fmt_root(complex(-0.0, -0.5), -0.0, True) == "0+/-0.5j (zeta 0)"
+
+
+def test_install_hint_for_an_installed_package(tmp_path):
+    from jaxheli.plot import install_hint
+
+    assert install_hint(root=tmp_path) == "pip install 'jaxheli[plot]'"
+    (tmp_path / "pyproject.toml").write_text('[project]\nname = "other"\n')
+    assert install_hint(root=tmp_path) == "pip install 'jaxheli[plot]'"
+
+
+def test_missing_matplotlib_names_the_command(monkeypatch):
+    import sys
+
+    from jaxheli import plot
+    from jaxheli.cli._common import InputError
+    from jaxheli.cli._figures import need_matplotlib
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
+    with pytest.raises(InputError, match=r'pip install -e "\.\[plot\]"'):
+        need_matplotlib()
+    with pytest.raises(ImportError, match=r"jaxheli\.plot needs matplotlib: pip install -e"):
+        plot.new_figure()
