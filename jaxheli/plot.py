@@ -369,10 +369,11 @@ def _mark_invalid(ax, xs, ys):
     return False
 
 
-def _draw_invalid(ax, *, only_y: bool = False) -> int:
+def _draw_invalid(ax, *, only_y: bool = False, clip: bool = True) -> int:
     """Draw the invalid markers queued on ``ax`` without letting them widen its limits (its
-    y limits alone with ``only_y``), unless there is no valid data to set them. Returns how
-    many fall inside the view."""
+    y limits alone with ``only_y``), unless there is no valid data to set them; ``clip=False``
+    draws markers on the axes' edges whole (a map's grid points). Returns how many fall
+    inside the view."""
     queue = getattr(ax, "_jaxheli_invalid", [])
     if not queue:
         return 0
@@ -385,7 +386,7 @@ def _draw_invalid(ax, *, only_y: bool = False) -> int:
         else:
             ax.set_autoscale_on(False)
     xs, ys = np.concatenate([q[0] for q in queue]), np.concatenate([q[1] for q in queue])
-    (line,) = ax.plot(xs, ys, **INVALID_STYLE, zorder=3)
+    (line,) = ax.plot(xs, ys, **INVALID_STYLE, zorder=3, clip_on=clip)
     line.set_gid("invalid")
     (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
     return int(np.count_nonzero((xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1)))
@@ -659,7 +660,7 @@ def stability_map(
     if bad.any():
         gx, gy = np.meshgrid(x, y, indexing="ij")
         _mark_invalid(ax, gx[bad], gy[bad])
-        _draw_invalid(ax)
+        _draw_invalid(ax, clip=False)
         _legend(ax, _legend_entries({}, True), fontsize=7, loc="upper right")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
