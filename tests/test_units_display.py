@@ -114,7 +114,10 @@ def test_trim_prints_readably():
     assert re.search(r"inflow lambda_i +0\.050800$", text, re.M)
     assert re.search(r"thrust +42300\.1 N$", text, re.M)
     assert re.search(r"torque +19872\.7 N m$", text, re.M)
-    assert "bank angle" in text and "bank angle" not in _trim().table(lateral=False)
+    assert "bank angle" not in text  # A1, theta_t and bank held at zero: a longitudinal trim
+    assert "bank angle" in _trim().table() and "bank angle" not in _trim().table(lateral=False)
+    full = str(_trim(bank_angle=-0.05, A1=0.01))
+    assert re.search(r"bank angle +-2\.8648 deg", full) and "lateral cyclic A1" in full
     assert "-0" not in text
     assert str(_trim(converged=False, residual=0.2)).startswith(
         "trim: NOT CONVERGED (residual 0.2)"

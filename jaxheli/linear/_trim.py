@@ -123,7 +123,9 @@ class Trim(NamedTuple):
         return f"{word} (largest residual {format_number(np.nanmax(res), '.3g')})"
 
     def __str__(self) -> str:
-        return f"trim: {self.status()}\n{self.table()}"
+        # the longitudinal trim holds A1, theta_t and bank at exactly zero: nothing to show
+        held = all(np.all(np.asarray(x) == 0) for x in (self.A1, self.theta_t, self.bank_angle))
+        return f"trim: {self.status()}\n{self.table(lateral=not held)}"
 
 
 def _cells(x, spec: str) -> str:
