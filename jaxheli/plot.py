@@ -551,9 +551,11 @@ def damping_frequency(
     colors=None,
     valid=None,
     time_unit: str = "s",
+    legend: bool = True,
 ):
     """Damping ratio (``axes[0]``) and natural frequency (``axes[1]``) of each mode against
-    ``x``.
+    ``x``, with a legend of the modes on ``axes[0]`` (``legend=False``: none, the caller
+    draws one).
 
     Args:
         axes: two matplotlib axes.
@@ -599,6 +601,8 @@ def damping_frequency(
             line.set_clip_on(False)
             _mark_invalid(ax, np.where(keep, xs, np.nan), np.where(keep, val, np.nan))
             _draw_invalid(ax, only_y=True)
+    if legend:
+        _legend(ax_z, _legend_entries(colors, bool(bad.any())), fontsize=7, loc="best")
     ax_z.axhline(0.0, color="k", lw=1.0).set_gid("reference")
     ax_z.set_ylabel(r"damping ratio $\zeta$ (-)")
     ax_w.set_ylabel(rf"natural frequency $|\lambda|$ (rad/{time_unit})")
@@ -771,7 +775,7 @@ def locus_figure(
                         label_values=label_values, label_format=label_format)  # fmt: skip
     if ax_d is not None:
         damping_frequency(ax_d, raw, x, xlabel=x_label, tracked=True, names=names,
-                          colors=colors, valid=valid,
+                          colors=colors, valid=valid, legend=False,
                           time_unit=r"$\hat t$" if nondimensional else "s")  # fmt: skip
     entries = _legend_entries(colors, not valid.all())
     _legend(fig, entries, loc="outside lower center", ncols=min(len(entries), 5), fontsize=8)
