@@ -1,19 +1,26 @@
 """Root loci and stability maps with matplotlib (the ``plot`` extra, imported lazily).
 
 * :func:`track_roots`: order the roots of each step of a sweep so that each column follows one
-  mode continuously (a minimal nearest-continuation matcher; see its docstring).
+  mode continuously (a minimal nearest-continuation matcher; see its docstring), and
+  :func:`mode_names_along`: the name of every tracked root (:func:`jaxheli.modes.mode_names`
+  at each step, one name for each stretch of a track that stays complex or real).
 * :func:`root_locus`: real part against imaginary part, points labelled by the swept value
   (advance ratio mu in Bramwell's Fig. 5.12), and :func:`damping_frequency`: damping ratio and
-  natural frequency against speed or any swept parameter.
+  natural frequency against speed or any swept parameter. A mode has one colour
+  (:func:`mode_colors`), on both branches of a conjugate pair; point labels never overlap
+  (:func:`place_labels`); invalid points are hollow grey markers (:data:`INVALID_STYLE`).
 * :func:`stability_map`: the spectral abscissa or the minimum damping ratio over two design
   parameters, as a filled contour map with the stability boundary (the zero contour) drawn.
+* :func:`locus_figure`: the locus beside damping and frequency, one legend for every line, an
+  inset zoomed on slow modes crowded near the origin.
 * :func:`fig5_12`: reproduces Bramwell's Fig. 5.12 (hingeless helicopter with and without
   tailplane, mu 0.1-0.35, non-dimensional roots) and writes it where the caller says;
   ``python -m jaxheli.plot [PATH]`` writes ``PATH`` (default ``fig5_12.png`` in the current
   folder; the repository's copy is ``docs/fig5_12.png``).
 
 Figures are built with :class:`matplotlib.figure.Figure` (no pyplot, no GUI backend) and
-written atomically (:func:`save_figure`).
+written atomically (:func:`save_figure`). Without matplotlib, :func:`install_hint` names the
+command that installs it.
 """
 
 from __future__ import annotations
@@ -36,11 +43,12 @@ FORMATS = (".png", ".svg", ".pdf")
 METRICS = ("abscissa", "damping")
 
 
-def install_hint(extra: str = "plot") -> str:
+def install_hint(extra: str = "plot", *, root: Path | None = None) -> str:
     """The command that installs the ``extra`` dependencies: ``pip install -e ".[plot]"`` in
-    the source folder when jaxheli runs from a source checkout (a ``pyproject.toml`` beside
-    the package), ``pip install 'jaxheli[plot]'`` otherwise."""
-    root = Path(__file__).resolve().parents[1]
+    the source folder when jaxheli runs from a source checkout (jaxheli's ``pyproject.toml``
+    beside the package; ``root``: the folder to look in, default the package's parent),
+    ``pip install 'jaxheli[plot]'`` otherwise."""
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
     pyproject = root / "pyproject.toml"
     try:
         source = pyproject.is_file() and 'name = "jaxheli"' in pyproject.read_text()
@@ -361,10 +369,11 @@ def _mark_invalid(ax, xs, ys):
     return False
 
 
-def _draw_invalid(ax, *, only_y: bool = False) -> int:
+def _draw_invalid(ax, *, only_y: bool = False, clip: bool = True) -> int:
     """Draw the invalid markers queued on ``ax`` without letting them widen its limits (its
-    y limits alone with ``only_y``), unless there is no valid data to set them. Returns how
-    many fall inside the view."""
+    y limits alone with ``only_y``), unless there is no valid data to set them; ``clip=False``
+    draws markers on the axes' edges whole (a map's grid points). Returns how many fall
+    inside the view."""
     queue = getattr(ax, "_jaxheli_invalid", [])
     if not queue:
         return 0
@@ -377,7 +386,7 @@ def _draw_invalid(ax, *, only_y: bool = False) -> int:
         else:
             ax.set_autoscale_on(False)
     xs, ys = np.concatenate([q[0] for q in queue]), np.concatenate([q[1] for q in queue])
-    (line,) = ax.plot(xs, ys, **INVALID_STYLE, zorder=3)
+    (line,) = ax.plot(xs, ys, **INVALID_STYLE, zorder=3, clip_on=clip)
     line.set_gid("invalid")
     (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
     return int(np.count_nonzero((xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1)))
@@ -542,9 +551,11 @@ def damping_frequency(
     colors=None,
     valid=None,
     time_unit: str = "s",
+    legend: bool = True,
 ):
     """Damping ratio (``axes[0]``) and natural frequency (``axes[1]``) of each mode against
-    ``x``.
+    ``x``, with a legend of the modes on ``axes[0]`` (``legend=False``: none, the caller
+    draws one).
 
     Args:
         axes: two matplotlib axes.
@@ -590,6 +601,8 @@ def damping_frequency(
             line.set_clip_on(False)
             _mark_invalid(ax, np.where(keep, xs, np.nan), np.where(keep, val, np.nan))
             _draw_invalid(ax, only_y=True)
+    if legend:
+        _legend(ax_z, _legend_entries(colors, bool(bad.any())), fontsize=7, loc="best")
     ax_z.axhline(0.0, color="k", lw=1.0).set_gid("reference")
     ax_z.set_ylabel(r"damping ratio $\zeta$ (-)")
     ax_w.set_ylabel(rf"natural frequency $|\lambda|$ (rad/{time_unit})")
@@ -651,7 +664,7 @@ def stability_map(
     if bad.any():
         gx, gy = np.meshgrid(x, y, indexing="ij")
         _mark_invalid(ax, gx[bad], gy[bad])
-        _draw_invalid(ax)
+        _draw_invalid(ax, clip=False)
         _legend(ax, _legend_entries({}, True), fontsize=7, loc="upper right")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -762,7 +775,7 @@ def locus_figure(
                         label_values=label_values, label_format=label_format)  # fmt: skip
     if ax_d is not None:
         damping_frequency(ax_d, raw, x, xlabel=x_label, tracked=True, names=names,
-                          colors=colors, valid=valid,
+                          colors=colors, valid=valid, legend=False,
                           time_unit=r"$\hat t$" if nondimensional else "s")  # fmt: skip
     entries = _legend_entries(colors, not valid.all())
     _legend(fig, entries, loc="outside lower center", ncols=min(len(entries), 5), fontsize=8)
@@ -811,8 +824,11 @@ def _slow_inset(ax, raw, x, tr, slow, *, names, colors, valid, label_values, lab
     upper = tr[:, slow]
     pts = upper[np.isfinite(upper) & (upper.imag >= -1e-12)]
     x0, x1, y0, y1 = pts.real.min(), pts.real.max(), pts.imag.min(), pts.imag.max()
-    pad_x, pad_y = 0.2 * max(x1 - x0, 1e-6), 0.2 * max(y1 - y0, 1e-6)
-    box = (x0 - pad_x, x1 + pad_x, y0 - pad_y, y1 + pad_y)
+    # neither side much shorter than the other: real roots alone get room above and below
+    half_w = 0.7 * max(x1 - x0, 0.3 * (y1 - y0), 1e-9)
+    half_h = 0.7 * max(y1 - y0, 0.3 * (x1 - x0), 1e-9)
+    mid_x, mid_y = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    box = (mid_x - half_w, mid_x + half_w, mid_y - half_h, mid_y + half_h)
     ax.autoscale_view()
     to_axes = ax.transLimits
     finite = tr[np.isfinite(tr)]
