@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import itertools
 import sys
 from pathlib import Path
 
@@ -69,88 +68,48 @@ def _mpl():
 
 
 # ------------------------------------------------------------------------------- tracking
-def track_roots(lam, max_exhaustive: int = 6) -> np.ndarray:
+def track_roots(lam) -> np.ndarray:
     """Reorder the roots ``lam`` (``(steps, n)``, complex) along the first axis so that column
-    ``j`` follows one mode: at each step the permutation that minimises the summed distance
-    to a linear prediction from the two previous steps (the previous step alone at the start)
-    is chosen, by trying all permutations for ``n <= max_exhaustive`` and greedily above.
-    Rows holding a non-finite root are kept as NaN and skipped for the prediction.
+    ``j`` follows one mode, by :func:`jaxheli.modes.track_modes` (minimum-cost assignment on
+    the squared distance to a linear prediction from the previous steps) over the finite rows.
+    Rows holding a non-finite root come back as NaN and are skipped for the prediction.
 
-    Uses :func:`jaxheli.modes.track_modes` (minimum-cost assignment on the squared distance to
-    the same prediction) on the finite rows when that module is present; the matcher here is
-    the fallback.
+    Args:
+      lam: roots along a sweep, ``(steps, n)``, 1/s (or non-dimensional).
+
+    Returns:
+      The same roots, ``(steps, n)``, each column one mode.
+
+    Raises:
+      ValueError: ``lam`` is not two-dimensional.
     """
+    from jaxheli.modes import track_modes
+
     lam = np.asarray(lam, dtype=complex)
     if lam.ndim != 2:
         raise ValueError(f"track_roots: expected roots of shape (steps, n), got {lam.shape}")
-    steps, n = lam.shape
     out = np.full_like(lam, np.nan)
-    track_modes = _modes_tracker()
-    if track_modes is not None:
-        ok = np.all(np.isfinite(lam), axis=1)
-        if ok.any():
-            out[ok] = track_modes(lam[ok])[0]
-        return out
-    perms = np.array(list(itertools.permutations(range(n)))) if n <= max_exhaustive else None
-    history: list[np.ndarray] = []
-    for s in range(steps):
-        row = lam[s]
-        if not np.all(np.isfinite(row)):
-            continue
-        if not history:
-            out[s] = row
-            history.append(row)
-            continue
-        pred = history[-1] if len(history) < 2 else 2 * history[-1] - history[-2]
-        if perms is not None:
-            cost = np.abs(row[perms] - pred[None, :]).sum(axis=1)
-            # prefer the plain nearest match to the last step when the prediction ties
-            cost += 1e-9 * np.abs(row[perms] - history[-1][None, :]).sum(axis=1)
-            order = perms[int(np.argmin(cost))]
-        else:
-            order = _greedy_match(row, pred)
-        out[s] = row[order]
-        history.append(out[s])
+    ok = np.all(np.isfinite(lam), axis=1)
+    if ok.any():
+        out[ok] = track_modes(lam[ok])[0]
     return out
-
-
-def _modes_tracker():
-    try:
-        from jaxheli.modes import track_modes
-    except ImportError:
-        return None
-    return track_modes
 
 
 def mode_labels(row, A, state_names, speed: float) -> list[str] | None:
     """Names of the modes in ``row`` (one tracked row of roots of ``A``, 1/s) from
     :func:`jaxheli.modes.mode_names`, or None where that is not available."""
-    try:
-        from jaxheli.modes import mode_names
+    from jaxheli.modes import mode_names
 
-        names = mode_names(np.asarray(A, float), state_names, speed=float(speed))
-    except Exception:  # noqa: BLE001 - names are a nicety; modes may be missing or partial
+    A = np.asarray(A, float)
+    if not np.all(np.isfinite(A)) or A.shape != (len(state_names), len(state_names)):
         return None
+    names = mode_names(A, state_names, speed=float(speed))
     lam = np.linalg.eigvals(np.asarray(A, float))
     lam = lam[np.lexsort((-lam.imag, -lam.real))]
     row = np.asarray(row, complex)
     if not np.all(np.isfinite(row)) or len(row) != len(lam):
         return None
     return [names[int(np.argmin(np.abs(lam - z)))] for z in row]
-
-
-def _greedy_match(row, pred):
-    n = len(row)
-    d = np.abs(row[None, :] - pred[:, None])
-    order = np.empty(n, int)
-    free_r, free_p = set(range(n)), set(range(n))
-    for flat in np.argsort(d, axis=None):
-        p, r = divmod(int(flat), n)
-        if p in free_p and r in free_r:
-            order[p] = r
-            free_p.discard(p)
-            free_r.discard(r)
-    return order
 
 
 # ------------------------------------------------------------------------------- metrics

@@ -42,18 +42,7 @@ def _same_up_to_columns(a, b):
     return True
 
 
-@pytest.fixture(params=["modes", "fallback"])
-def tracker(request, monkeypatch):
-    """track_roots through jaxheli.modes.track_modes (when present) and through its own
-    fallback matcher."""
-    if request.param == "fallback":
-        monkeypatch.setattr(plot, "_modes_tracker", lambda: None)
-    elif plot._modes_tracker() is None:
-        pytest.skip("jaxheli.modes is not there")
-    return request.param
-
-
-def test_track_roots_recovers_shuffled_branches(tracker):
+def test_track_roots_recovers_shuffled_branches():
     t = np.linspace(0.0, 1.0, 40)
     lam = np.stack(
         [-1 + 1j * (1 + t), -1 - 1j * (1 + t), -2.5 + t, -0.3 - 0.2 * t + 0.05j * 0], axis=1
@@ -63,7 +52,7 @@ def test_track_roots_recovers_shuffled_branches(tracker):
     assert not _same_up_to_columns(_shuffle_rows(lam), lam)  # the check can fail
 
 
-def test_track_roots_keeps_straight_through_a_crossing(tracker):
+def test_track_roots_keeps_straight_through_a_crossing():
     """Two real roots crossing: the linear prediction keeps each on its straight line."""
     t = np.linspace(0.0, 1.0, 21)
     lam = np.stack([-2.0 + 2 * t, -0.5 - t, -5.0 + 0 * t], axis=1).astype(complex)
@@ -71,7 +60,7 @@ def test_track_roots_keeps_straight_through_a_crossing(tracker):
     assert _same_up_to_columns(tracked, lam)
 
 
-def test_track_roots_skips_invalid_rows_and_matches_greedily_when_large(tracker):
+def test_track_roots_skips_invalid_rows_and_tracks_many_roots():
     t = np.linspace(0.0, 1.0, 15)
     lam = np.stack([k - 3.0 + 0.2 * t for k in range(8)], axis=1).astype(complex)
     shuffled = _shuffle_rows(lam, 2)
@@ -176,8 +165,7 @@ def test_locus_writes_png_and_data(capsys, tmp_path):
     # the modes named at the end of the sweep (where jaxheli.modes is there)
     tracked = plot.track_roots(res["roots"])
     names = plot.mode_labels(tracked[-1], res["A"][-1], ("u", "w", "q", "theta"), 120 * 0.5144)
-    if plot._modes_tracker() is not None:
-        assert names is not None and "phugoid" in names
+    assert names is not None and "phugoid" in names
 
 
 def test_locus_svg_nondimensional_without_tailplane(capsys, tmp_path):
