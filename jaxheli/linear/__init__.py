@@ -11,7 +11,12 @@ from jaxheli.linear._coupled import coupled_matrices as coupled_matrices
 from jaxheli.linear._coupled import coupled_with_flapping as coupled_with_flapping
 from jaxheli.linear._coupled import flapping_matrices as flapping_matrices
 from jaxheli.linear._coupled import residualise as residualise
+from jaxheli.linear._derivatives import BODY_FORCES as BODY_FORCES
+from jaxheli.linear._derivatives import BODY_MOMENTS as BODY_MOMENTS
+from jaxheli.linear._derivatives import BODY_NAMES as BODY_NAMES
+from jaxheli.linear._derivatives import BODY_PRIMED_NAMES as BODY_PRIMED_NAMES
 from jaxheli.linear._derivatives import BODY_STATES as BODY_STATES
+from jaxheli.linear._derivatives import BODY_UNITS as BODY_UNITS
 from jaxheli.linear._derivatives import CONTROLS as CONTROLS
 from jaxheli.linear._derivatives import LATERAL_NAMES as LATERAL_NAMES
 from jaxheli.linear._derivatives import LATERAL_UNITS as LATERAL_UNITS
@@ -59,7 +64,12 @@ from jaxheli.linear._trim import trim as trim
 from jaxheli.linear._trim import trim_tolerance as trim_tolerance
 
 __all__ = [
+    "BODY_FORCES",
+    "BODY_MOMENTS",
+    "BODY_NAMES",
+    "BODY_PRIMED_NAMES",
     "BODY_STATES",
+    "BODY_UNITS",
     "BodyDerivatives",
     "BramwellScales",
     "CONTROLS",

@@ -380,6 +380,35 @@ BODY_STATES = ("u", "v", "w", "p", "q", "r")
 CONTROLS = ("theta0", "A1", "B1", "theta_t")
 
 
+#: Force rows and moment rows of :class:`BodyDerivatives`, in the order of ``F`` and ``Mo``.
+BODY_FORCES = ("X", "Y", "Z")
+BODY_MOMENTS = ("L", "M", "N")
+
+#: Names of the body-axis derivatives by name (:meth:`BodyDerivatives.named`), in table order:
+#: ``Xu ... Nr`` (rows X Y Z L M N, columns :data:`BODY_STATES`), then the control derivatives
+#: ``X_theta0 ... N_theta_t`` (columns :data:`CONTROLS`).
+BODY_NAMES = tuple(f + s for f in BODY_FORCES + BODY_MOMENTS for s in BODY_STATES) + tuple(
+    f"{f}_{c}" for f in BODY_FORCES + BODY_MOMENTS for c in CONTROLS
+)
+#: The Ixz-primed rolling and yawing moment derivatives (Padfield's ``L'``, ``N'``), named
+#: ``Lv'``, ``Nr'``, ``L_A1'``...
+BODY_PRIMED_NAMES = tuple(n + "'" for n in BODY_NAMES if n[0] in "LN")
+
+
+def _body_unit(name: str) -> str:
+    row, col = name[0], name[1:].lstrip("_").rstrip("'")
+    force = row in BODY_FORCES
+    if col in CONTROLS:
+        return "m/(s^2 rad)" if force else "1/s^2"
+    if col in ("u", "v", "w"):
+        return "1/s" if force else "rad/(m s)"
+    return "m/(s rad)" if force else "1/s"
+
+
+#: SI unit of every name of :data:`BODY_NAMES` and :data:`BODY_PRIMED_NAMES`, and ``Mwdot``.
+BODY_UNITS = {n: _body_unit(n) for n in BODY_NAMES + BODY_PRIMED_NAMES} | {"Mwdot": "rad/m"}
+
+
 class BodyDerivatives(NamedTuple):
     """Force and moment derivatives in body axes about the trim (for the coupled model).
 
@@ -389,6 +418,15 @@ class BodyDerivatives(NamedTuple):
     inertia tensor (kg m^2), ``mass`` (kg), ``velocity`` the trim body velocity (m/s).
     ``Mwdot`` (N m s^2/m) is the downwash-lag pitching moment per unit rate of change of the
     *flight-path-axes* normal velocity, ``alpha`` (rad) the body's pitch above the flight path.
+
+    By name (Padfield's habit, MODEL.md 0): ``d.Xu`` is ``X_u / m`` (1/s), ``d.Lv`` is
+    ``L_v / Ixx``, ``d.Mu`` is ``M_u / Iyy``, ``d.Nr`` is ``N_r / Izz`` (body inertias), every
+    row and column of :data:`BODY_NAMES` (cross terms ``Lu``, ``Mv``, ``Lq``, ``Mp``... and
+    controls ``M_B1``, ``N_theta_t``...); the Ixz-primed rows as Padfield tabulates them,
+    ``L' = (Izz L + Ixz N)/(Ixx Izz - Ixz^2)``, ``N' = (Ixz L + Ixx N)/(Ixx Izz - Ixz^2)``
+    (forces and moments, not per inertia), as ``d.Lv_primed``, ``d.Nr_primed``...
+    (``"Lv'"`` in :meth:`named` and :meth:`table`): the roll and yaw accelerations that the
+    equations of motion give. Units in :data:`BODY_UNITS`.
     """
 
     F: jax.Array
@@ -400,6 +438,54 @@ class BodyDerivatives(NamedTuple):
     velocity: jax.Array
     Mwdot: jax.Array
     alpha: jax.Array
+
+    def named(self, primed: bool = True) -> dict:
+        """Every derivative of :data:`BODY_NAMES` by name (per unit mass / body inertia), then
+        with ``primed`` those of :data:`BODY_PRIMED_NAMES`, then ``Mwdot`` (rad/m, per unit
+        rate of change of the flight-path normal velocity). Units in :data:`BODY_UNITS`."""
+        out = {n: _named_value(self, n) for n in BODY_NAMES}
+        if primed:
+            out |= {n: _named_value(self, n) for n in BODY_PRIMED_NAMES}
+        out["Mwdot"] = self.Mwdot / self.J[1, 1]
+        return out
+
+    def table(self, primed: bool = True) -> str:
+        """A readable table of :meth:`named` with units."""
+        return format_table(self.named(primed), BODY_UNITS)
+
+
+def _named_value(d: BodyDerivatives, name: str):
+    """One named derivative of ``d`` (see :class:`BodyDerivatives`)."""
+    primed = name.endswith("'")
+    base = name.rstrip("'")
+    row, col = base[0], base[1:].lstrip("_")
+    if col in CONTROLS:
+        forces, moments, j = d.F_c, d.Mo_c, CONTROLS.index(col)
+    else:
+        forces, moments, j = d.F, d.Mo, BODY_STATES.index(col)
+    if row in BODY_FORCES:
+        return forces[BODY_FORCES.index(row), j] / d.mass
+    i = BODY_MOMENTS.index(row)
+    if not primed:
+        return moments[i, j] / d.J[i, i]
+    # inertia_tensor holds -Ixz off the diagonal.
+    Ixx, Izz, Ixz = d.J[0, 0], d.J[2, 2], -d.J[0, 2]
+    det = Ixx * Izz - Ixz**2
+    L, N = moments[0, j], moments[2, j]
+    return (Izz * L + Ixz * N) / det if row == "L" else (Ixz * L + Ixx * N) / det
+
+
+def _named_property(name: str) -> property:
+    unit = BODY_UNITS[name]
+    return property(
+        lambda self: _named_value(self, name),
+        doc=f"``{name}`` ({unit}); see :class:`BodyDerivatives`.",
+    )
+
+
+for _name in BODY_NAMES + BODY_PRIMED_NAMES:
+    setattr(BodyDerivatives, _name.replace("'", "_primed"), _named_property(_name))
+del _name
 
 
 def body_derivatives(heli: Helicopter, flight: Flight, trim_state: Trim | None = None):
