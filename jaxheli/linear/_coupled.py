@@ -202,7 +202,16 @@ def coupled_with_flapping(
     (body axes; flapping in rad relative to the shaft, in the rotor's own azimuth convention;
     flap rates in rad/s), inputs ``(B1, theta0, A1, theta_t)``. See the module docstring for
     ``hub_acceleration`` and ``time_scale``.
+
+    Raises ``ValueError`` for a rotor with ``inflow = 'pitt_peters'`` (the flap-state rotor
+    solves the uniform inflow).
     """
+    if heli.rotor.inflow != "uniform":
+        raise ValueError(
+            f"coupled_with_flapping: the flap-state rotor has uniform inflow only, and "
+            f"rotor.inflow = {heli.rotor.inflow!r}; use inflow = 'uniform' or coupled(...) "
+            "without flap states"
+        )
     t = trim(heli, flight) if trim_state is None else trim_state
     R = pitch_rotation(t.alpha)
     vel0 = matvec(R, jnp.stack([flight.speed, 0.0 * flight.speed, 0.0 * flight.speed]))

@@ -83,6 +83,7 @@ def tail_rotor_loads(heli, density, vel, omega, theta_t):
     # |v x n|^2 rather than max(|v|^2 - v_axial^2, 0): the same number, but smooth at hover.
     v_inplane2 = jnp.sum(jnp.cross(v, normal) ** 2)
     thrust = actuator_disc_thrust(
-        tr.radius, tr.solidity, tr.omega, tr.lift_slope, density, v_axial, v_inplane2, theta_t
-    )
+        tr.radius, tr.solidity, tr.omega, tr.lift_slope, density, v_axial, v_inplane2, theta_t,
+        tr.lock_number, tr.delta3,
+    )  # fmt: skip
     return _at(pos, thrust * normal)

@@ -44,7 +44,7 @@ from jaxheli.model._forces import assemble_loads
 from jaxheli.model._frames import shaft_rotation
 from jaxheli.model._helicopter import Helicopter, Rotor
 from jaxheli.model._inflow import solve_inflow
-from jaxheli.model._rotor import RotorLoads
+from jaxheli.model._rotor import RotorLoads, air_relative
 
 FLAP_STATES = ("a0", "a1", "b1", "a0_dot", "a1_dot", "b1_dot")
 
@@ -112,6 +112,7 @@ def rotor_loads_with_flapping(
     equation, ``d/dpsi = (epsilon/Omega) d/dt``. With the quasi-static flapping and zero rates
     this is :func:`jaxheli.model.rotor_loads` and the flap acceleration is zero.
     """
+    rotor = air_relative(rotor, omega_shaft)  # the yaw rate, as in rotor_loads
     d = rotor.direction
     om = rotor.omega
     tip = om * rotor.radius

@@ -85,6 +85,12 @@ class Rotor:
     direction: int = static(
         "+1: anticlockwise seen from above (US); -1: clockwise", default=1, choices=(1, -1)
     )
+    inflow: str = static(
+        "induced inflow: 'uniform' (Glauert momentum, Bramwell) or 'pitt_peters' "
+        "(quasi-static first-harmonic, MODEL.md 4b)",
+        default="uniform",
+        choices=("uniform", "pitt_peters"),
+    )
 
     def _check(self):
         if not isinstance(self.blades, int) or self.blades < 2:
@@ -262,6 +268,21 @@ class TailRotor:
     profile_drag: float = leaf(
         "-", "mean blade profile-drag coefficient", default=0.012, ge=0.0, lt=0.1
     )
+    lock_number: float = leaf(
+        "-",
+        "Lock number of the blades for their quasi-static coning (0: not modelled)",
+        default=0.0,
+        ge=0.0,
+        lt=30.0,
+    )
+    delta3: float = leaf(
+        "rad",
+        "pitch-flap coupling delta-3: pitch falls by tan(delta3) per rad of flap (needs "
+        "lock_number)",
+        default=0.0,
+        ge=-0.8,
+        le=1.2,
+    )
 
     absent: bool = static(
         "True: the helicopter has no such part (its loads are left out; declare it in TOML "
@@ -376,6 +397,13 @@ class Helicopter:
                     f"{sorted(allowed) + extra}"
                 )
             for key, value in table.items():
+                text_choices = _text_choices(typ, key)
+                if text_choices:
+                    if value not in text_choices:
+                        raise ValueError(
+                            f"{sec}.{key} = {value!r}: must be one of {list(text_choices)}"
+                        )
+                    continue
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
                     raise TypeError(
                         f"{sec}.{key} = {value!r}: expected a number, got {type(value).__name__}"
@@ -593,6 +621,15 @@ def plausibility_warnings(heli: Helicopter) -> list[str]:
             f"({usual} m/s); is tail_rotor.radius in m and tail_rotor.omega in rad/s?"
         )
     return out
+
+
+def _text_choices(cls: type, name: str) -> tuple:
+    """The allowed strings of a static text field of part ``cls`` (``rotor.inflow``), or ()."""
+    for f in dataclasses.fields(cls):
+        if f.name == name and f.metadata.get("static"):
+            choices = f.metadata.get("choices") or ()
+            return tuple(c for c in choices if isinstance(c, str))
+    return ()
 
 
 def _meta(cls: type, name: str) -> dict:

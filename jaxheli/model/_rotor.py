@@ -38,7 +38,8 @@ import jax.numpy as jnp
 from jaxheli._solvers import inverse3, matvec3
 from jaxheli.model import _rotor_closed_form as cf
 from jaxheli.model._helicopter import Rotor
-from jaxheli.model._inflow import solve_inflow
+from jaxheli.model._inflow import solve_inflow, solve_pitt_peters
+from jaxheli.pytree import replace
 
 
 class RotorLoads(NamedTuple):
@@ -98,6 +99,16 @@ def flapping(mu, rates, controls, twist, gamma, nu2, symmetric: bool = False):
     return f0, f_lam
 
 
+def air_relative(rotor: Rotor, omega_shaft) -> Rotor:
+    """``rotor`` as the air sees it when the body yaws at ``omega_shaft[2]`` (rad/s, about the
+    shaft, z down): the governor holds the rotor speed relative to the shaft, so relative to
+    the air the rotor turns at ``Omega - d r`` (``d`` its direction; an anticlockwise rotor
+    spins about -z). Its tip speed, thrust, torque, flap stiffness ratio ``K/(I Omega^2)``
+    and offset-hinge centrifugal moment follow (the hub spring ``K_beta`` acts on the shaft
+    and is unchanged). At zero yaw rate the same rotor, to the bit (MODEL.md 4a)."""
+    return replace(rotor, omega=rotor.omega - rotor.direction * omega_shaft[2])
+
+
 def rotor_loads(
     rotor: Rotor, density, v_hub, omega_shaft, controls, symmetric: bool = False
 ) -> RotorLoads:
@@ -115,8 +126,11 @@ def rotor_loads(
         read, nor differentiated): the closed forms without those terms, the same numbers at
         about 40% of the in-plane loads' operations. For the longitudinal trim and
         derivatives (:mod:`jaxheli.linear`, :mod:`jaxheli.linear`), where those are exact
-        zeros by construction.
+        zeros by construction. It asserts a zero yaw rate ``omega_shaft[2]`` as well, which
+        otherwise changes the rotor's speed relative to the air (:func:`air_relative`).
     """
+    if not symmetric:
+        rotor = air_relative(rotor, omega_shaft)
     d = rotor.direction  # mirror a clockwise rotor into the anticlockwise frame
     tip = rotor.omega * rotor.radius
     mux, muy, muz = v_hub[0] / tip, d * v_hub[1] / tip, v_hub[2] / tip
@@ -127,6 +141,24 @@ def rotor_loads(
     nu2 = 1.0 + rotor.flap_stiffness_ratio
     a_s = a * rotor.solidity
     tw = rotor.twist
+    if rotor.inflow == "pitt_peters":
+        if symmetric:  # the harmonic inflow needs the full closed forms: zeros given
+            zero = 0.0 * mux
+            muy, p_hat, A1 = zero, zero, zero
+        params = (mux, muy, p_hat, q_hat, th0, tw, A1, B1, gamma, nu2, a_s, muz)
+        C_T0 = _pitt_peters_loads(jnp.stack([0.0 * mux, 0.0 * mux, 0.0 * mux]), params)[0]
+        guess = jnp.stack(
+            [jnp.sqrt(jnp.abs(C_T0) / 2.0 + 1e-8) + jnp.abs(muz), 0.0 * mux, 0.0 * mux]
+        )
+        x = solve_pitt_peters(_pitt_peters_loads, params, mux, muy, muz, guess)
+        flap, fT, _ = _pitt_peters_flapping(x, params)
+        lam_i, lam = x[0], x[0] - muz
+        a0, a1, b1 = flap[0], flap[1], flap[2]
+        # Blade-element aerodynamics see the harmonic inflow as the rates do (u_P module notes)
+        p_hat, q_hat = p_hat - x[1], q_hat - x[2]
+        symmetric = False
+        return _finish(rotor, density, d, tip, mux, muy, lam, lam_i, p_hat, q_hat, th0, tw, A1,
+                       B1, a0, a1, b1, fT, symmetric)  # fmt: skip
     f0, f_lam = flapping((mux, muy), (p_hat, q_hat), (th0, A1, B1), tw, gamma, nu2, symmetric)
 
     # C_T = (a s / 2) mean(int f_L) is affine in the inflow lambda and the flapping.
@@ -142,6 +174,15 @@ def rotor_loads(
     coeffs = f0 + lam * f_lam
     a0, a1, b1 = coeffs[0], coeffs[1], coeffs[2]
     fT = (c0 + c1 * lam) / (0.5 * a_s)
+    return _finish(rotor, density, d, tip, mux, muy, lam, lam_i, p_hat, q_hat, th0, tw, A1, B1,
+                   a0, a1, b1, fT, symmetric)  # fmt: skip
+
+
+def _finish(rotor, density, d, tip, mux, muy, lam, lam_i, p_hat, q_hat, th0, tw, A1, B1, a0, a1,
+            b1, fT, symmetric):  # fmt: skip
+    """:func:`rotor_loads` from the solved inflow and flapping: in-plane loads, torque, hub
+    moment, in the rotor's frame (``d`` mirrors a clockwise rotor)."""
+    a = rotor.lift_slope
     dla = rotor.profile_drag / a
     if symmetric:
         fx, fy, fQ = cf.inplane_loads_symmetric(mux, lam, q_hat, th0, tw, B1, a0, a1, b1, dla)
@@ -161,21 +202,72 @@ def rotor_loads(
     return RotorLoads(force, hub_moment, a0, a1, b1, lam_i, thrust, torque, C_T)
 
 
+def _pitt_peters_flapping(x, params):
+    """Quasi-static flapping, blade-element thrust and the aerodynamic flap-moment harmonics
+    ``(mean, cos, sin) of (1/2) int r f_L dr`` at the inflow ``x = (lambda_0, lambda_s,
+    lambda_c)``: the harmonic inflow enters ``u_P`` as ``-r(p sin + q cos)`` does, so the
+    closed forms take the aerodynamic rates ``p - lambda_s``, ``q - lambda_c``; the gyroscopic
+    terms keep the body's ``p, q``. Returns ``(flap (3,), f_T, harmonics (3,))``."""
+    mux, muy, p, q, th0, tw, A1, B1, gamma, nu2, _, mu_z = params
+    lam = x[0] - mu_z
+    pa, qa = p - x[1], q - x[2]
+    out = cf.flap_harmonics(mux, muy, pa, qa, th0, tw, A1, B1)
+    H = [_like(v, mux) for v in out[:9]]
+    h = [_like(out[9 + i], mux) + _like(out[12 + i], mux) * lam for i in range(3)]
+    diag = (nu2, -(nu2 - 1.0), -(nu2 - 1.0))
+    lhs = [
+        [(diag[i] if i == j else 0.0) - gamma * H[3 * i + j] for j in range(3)] for i in range(3)
+    ]
+    gyro = (0.0 * p, 2.0 * p, -2.0 * q)
+    flap = matvec3(inverse3(lhs), [gamma * h[i] + gyro[i] for i in range(3)])
+    harmonics = jnp.stack([h[i] + sum(H[3 * i + j] * flap[j] for j in range(3)) for i in range(3)])
+    T0, T_lam, *T_flap = cf.thrust_terms(mux, muy, pa, qa, th0, tw, A1, B1)
+    fT = T0 + T_lam * lam + sum(_like(T_flap[j], mux) * flap[j] for j in range(3))
+    return flap, fT, harmonics
+
+
+def _pitt_peters_loads(x, params):
+    """``(C_T, C_s, C_c)`` at the inflow ``x`` for :func:`jaxheli.model.solve_pitt_peters`:
+    thrust and lift-moment coefficients, ``(a s / 2)`` times the thrust integral and the
+    sin and cos flap-moment harmonics (MODEL.md 4b)."""
+    _, fT, harmonics = _pitt_peters_flapping(x, params)
+    half_as = 0.5 * params[10]
+    return half_as * fT, half_as * harmonics[2], half_as * harmonics[1]
+
+
 def actuator_disc_thrust(
-    radius, solidity, omega, lift_slope, density, v_axial, v_inplane2, collective
+    radius,
+    solidity,
+    omega,
+    lift_slope,
+    density,
+    v_axial,
+    v_inplane2,
+    collective,
+    lock_number=0.0,
+    delta3=0.0,
 ):
-    """Thrust (N) of an untwisted, rigidly flapping-free rotor with uniform momentum inflow.
+    """Thrust (N) of an untwisted rotor with uniform momentum inflow. Used for the tail rotor.
 
     Bramwell's thrust formula ``C_T = (a s / 2) [theta (1 + 3/2 mu^2)/3 - lambda/2]`` with
     ``lambda = lambda_i + v_axial/(Omega R)`` (``v_axial`` along the thrust, m/s), inflow from
-    the same momentum solve as the main rotor. Used for the tail rotor.
+    the same momentum solve as the main rotor. With a Lock number ``gamma`` and pitch-flap
+    coupling ``k3 = tan(delta3)`` (rad) the blades cone quasi-statically, centrally hinged,
+    ``beta0 = gamma [theta_e (1 + mu^2)/8 - lambda/6]``, and the coupling lowers the pitch to
+    ``theta_e = collective - k3 beta0``, so
+    ``theta_e = (collective + k3 gamma lambda/6) / (1 + k3 gamma (1 + mu^2)/8)``: still
+    affine in ``lambda``, the same momentum solve (Padfield 3.2.3; MODEL.md 4a). The
+    defaults (``gamma k3 = 0``) give the rigid rotor's numbers to the bit.
     """
     tip = omega * radius
     mu2 = v_inplane2 / tip**2
     mu_z = -v_axial / tip
     a_s = lift_slope * solidity
-    c0 = 0.5 * a_s * collective * (1.0 + 1.5 * mu2) / 3.0
-    c1 = -0.25 * a_s
+    k3g = jnp.tan(delta3) * lock_number
+    den = 1.0 + k3g * (1.0 + mu2) / 8.0
+    slope = 0.5 * a_s * (1.0 + 1.5 * mu2) / 3.0  # dC_T/d(theta_e)
+    c0 = 0.5 * a_s * collective / den * (1.0 + 1.5 * mu2) / 3.0
+    c1 = -0.25 * a_s + slope * (k3g / 6.0) / den
     lam_i = solve_inflow(c0, c1, mu2, mu_z)
     C_T = c0 + c1 * (lam_i - mu_z)
     return density * jnp.pi * radius**2 * tip**2 * C_T
