@@ -210,3 +210,37 @@ def test_flap_state_model_refuses_pitt_peters():
     heli = replace(HELI, rotor=PP)
     with pytest.raises(ValueError, match="uniform inflow only"):
         jaxheli.linear.coupled_with_flapping(heli, jaxheli.Flight(speed=10.0))
+
+
+# ------------------------------------------------------------------------ dynamic inflow
+@pytest.fixture(scope="module")
+def inflow_models():
+    heli = replace(HELI, rotor=PP)
+    flight = jaxheli.Flight(speed=20.0)
+    t = jax.jit(jaxheli.trim)(heli, flight)
+    quasi = jax.jit(jaxheli.linear.coupled)(heli, flight, t)
+    dyn = jax.jit(jaxheli.linear.coupled_with_inflow)
+    return quasi, [dyn(heli, flight, t, time_scale=eps) for eps in (1.0, 1e-2, 1e-4)]
+
+
+def test_residualised_inflow_states_give_the_quasi_static_model(inflow_models):
+    quasi, (dyn, *_) = inflow_models
+    A_r, B_r = jaxheli.linear.residualise(dyn.A, dyn.B, dyn.n_rigid)
+    np.testing.assert_allclose(A_r, quasi.A, rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(B_r, quasi.B, rtol=1e-7, atol=1e-8)
+    assert dyn.state_names[-3:] == ("lambda_0", "lambda_s", "lambda_c")
+
+
+def test_fast_inflow_limit_recovers_the_quasi_static_roots(inflow_models):
+    """As the inflow time constant goes to zero, the 8 body roots converge to the quasi-static
+    model's (the error shrinks with epsilon) and the inflow roots run off to -infinity."""
+    quasi, dyns = inflow_models
+    ref = np.sort_complex(np.linalg.eigvals(np.asarray(quasi.A)))
+    errs = []
+    for m in dyns:
+        lam = np.linalg.eigvals(np.asarray(m.A))
+        body = lam[np.argsort(np.abs(lam))][:8]
+        errs.append(np.max(np.abs(np.sort_complex(body) - ref)))
+        assert np.all(np.sort(np.abs(lam))[8:] > np.sort(np.abs(lam))[7])
+    assert errs[2] < errs[1] < errs[0]
+    assert errs[2] < 1e-4

@@ -86,18 +86,24 @@ def test_forward_flight_main_rotor_adds_yaw_damping(terms, name):
     assert float(with_yaw) < float(without) < 0.0
 
 
-def test_symmetric_rotor_loads_ignore_the_yaw_rate():
-    """The longitudinal path (symmetric=True) asserts a zero yaw rate: its numbers stay
-    Bramwell's, whatever is passed."""
+def test_the_air_sees_the_rotor_turn_slower_when_the_body_yaws_with_it():
+    """An anticlockwise rotor (d = +1) and a body yawing nose right (r > 0): Omega - r."""
     r = jaxheli.presets.load("generic_hingeless").rotor
     c = jnp.array([0.2, 0.0, 0.01])
     v = jnp.array([20.0, 0.0, 1.0])
+    still = rotor_loads(r, 1.225, v, jnp.array([0.0, 0.1, 0.0]), c)
+    yawing = rotor_loads(r, 1.225, v, jnp.array([0.0, 0.1, 0.5]), c)
+    assert float(yawing.thrust) < float(still.thrust)
+    # The symmetric path (longitudinal trim and derivatives) asserts a zero yaw rate.
     a = rotor_loads(r, 1.225, v, jnp.array([0.0, 0.1, 0.0]), c, symmetric=True)
     b = rotor_loads(r, 1.225, v, jnp.array([0.0, 0.1, 0.5]), c, symmetric=True)
     assert np.array_equal(np.asarray(a.force), np.asarray(b.force))
-    # The full model sees it: the air sees the rotor turn slower (anticlockwise, r > 0).
-    full = rotor_loads(r, 1.225, v, jnp.array([0.0, 0.1, 0.5]), c)
-    assert float(full.thrust) < float(a.thrust)
+    slower = replace(r, omega=r.omega - 0.5)
+    want = rotor_loads(slower, 1.225, v, jnp.array([0.0, 0.1, 0.0]), c)
+    got = rotor_loads(r, 1.225, v, jnp.array([0.0, 0.1, 0.5]), c)
+    # The hub spring is the same spring: only the speed relative to the air changed.
+    assert float(got.thrust) == pytest.approx(float(want.thrust), rel=1e-12)
+    assert float(got.torque) == pytest.approx(float(want.torque), rel=1e-12)
 
 
 # ------------------------------------------------------------------------ tail-rotor delta-3

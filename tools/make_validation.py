@@ -14,6 +14,7 @@ import jax
 import numpy as np
 
 import jaxheli
+from jaxheli.pytree import replace
 
 jax.config.update("jax_enable_x64", True)
 
@@ -32,7 +33,7 @@ WHY = {
     "stabilator geometry assumed",
     "Mq": "quasi-static flapping, assumed stabilator; GENHEL's stabilator in the wake adds damping",
     "Lp": "offset-hinge rate damping with quasi-static flapping (no flap-regression lag)",
-    "Nr": "tail-rotor and fin yaw damping; fin geometry assumed",
+    "Nr": "tail-rotor, fin and main-rotor torque yaw damping; fin geometry assumed",
     "Yv": "fin and fuselage side area assumed",
     "Nv": "tail rotor and fin; fin geometry assumed",
 }
@@ -46,8 +47,10 @@ UNITS = {"Xu": "1/s", "Zw": "1/s", "Mu": "rad/(m s)", "Mq": "1/s", "Lp": "1/s", 
          "Yv": "1/s", "Nv": "rad/(m s)"}  # fmt: skip
 
 
-def uh60a_body(knots):
+def uh60a_body(knots, inflow="uniform"):
+    """Body-axis derivatives of the UH-60A preset at ``knots`` with ``rotor.inflow``."""
     heli = jaxheli.presets.load("uh60a")
+    heli = replace(heli, rotor=replace(heli.rotor, inflow=inflow))
     fl = jaxheli.Flight(speed=knots * jaxheli.KNOT)
     t = _trim(heli, fl, lateral=True)
     d = _body(heli, fl, t)
@@ -182,27 +185,48 @@ def build(figure_dir: Path | None = None) -> str:
         "`body_derivatives` at the full trim, per unit mass / per unit body inertia (plain, not "
         "Ixz-primed).",
         "",
-        "| derivative | unit | speed | model | published | (model - published) / \\|published\\| "
-        "| why they differ |",
-        "|---|---|---|---|---|---|---|",
+        "Both inflow models side by side: `uniform` (Glauert momentum, Bramwell's) and "
+        '`pitt_peters` (quasi-static first-harmonic inflow, `rotor.inflow = "pitt_peters"`, '
+        "docs/MODEL.md 4b). The reasons are the uniform model's; the Pitt-Peters notes follow "
+        "the table.",
+        "",
+        "| derivative | unit | speed | uniform | Pitt-Peters | published | uniform vs published "
+        "| Pitt-Peters vs published | why they differ |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     trims = {}
+    extra = {}
     for kt in (0.5, 20.0):
         vals, trims[kt] = uh60a_body(kt)
+        pp, _ = uh60a_body(kt, "pitt_peters")
+        extra[kt] = (vals, pp)
         for name in ("Xu", "Zw", "Mu", "Mq", "Lp", "Nr", "Yv", "Nv"):
             if (name, kt) not in GENHEL:
                 continue
             pub = GENHEL[(name, kt)]
             if pub is None:
                 out.append(
-                    f"| {name} | {UNITS[name]} | {kt:g} kt | {vals[name]:.4g} | "
-                    f"({FLAGGED[(name, kt)]}) | - | left out: flagged in the reference |"
+                    f"| {name} | {UNITS[name]} | {kt:g} kt | {vals[name]:.4g} | {pp[name]:.4g} | "
+                    f"({FLAGGED[(name, kt)]}) | - | - | left out: flagged in the reference |"
                 )
                 continue
             out.append(
-                f"| {name} | {UNITS[name]} | {kt:g} kt | {vals[name]:.4g} | {pub:.4g} | "
-                f"{_rel(vals[name], pub)} | {WHY_AT.get((name, kt), WHY[name])} |"
+                f"| {name} | {UNITS[name]} | {kt:g} kt | {vals[name]:.4g} | {pp[name]:.4g} | "
+                f"{pub:.4g} | {_rel(vals[name], pub)} | {_rel(pp[name], pub)} | "
+                f"{WHY_AT.get((name, kt), WHY[name])} |"
             )
+    u0, p0 = extra[0.5]
+    out += [
+        "",
+        "Pitt-Peters: the lift moments feed back on the inflow, which lowers the effective Lock "
+        "number by 1/(1 + a s/(16 lambda_0)) (about 1/1.55 here), so the disc lags the shaft more "
+        "under a rate and the hub transmits more damping (Lp, Mq larger); the skewed wake's "
+        "fore-aft gradient tilts the disc sideways with speed, so the hover cross derivatives "
+        f"grow: Lu {u0['Lu']:.3g} -> {p0['Lu']:.3g}, Mv {u0['Mv']:.3g} -> {p0['Mv']:.3g} "
+        "rad/(m s) (no published value). Xu keeps the uniform model's sign at 20 kt and Mu "
+        "stays low: GENHEL's come with the wake on the stabilator and fuselage, which the model "
+        "does not have.",
+    ]
     t1 = trims[0.5]
     out += [
         "",
@@ -216,7 +240,8 @@ def build(figure_dir: Path | None = None) -> str:
         "",
         "Source: Heffley et al., NASA CR-3144, via `../shared/reference/bo105_config.md`. "
         "Assumed in the preset: lambda_beta 1.12, hub height 0.97 m, fuselage drag and moment "
-        "volumes, fin, tail-rotor solidity 0.12 and arm 6.0 m (see `bo105.toml`).",
+        "volumes, tailplane lift slope, fin, tail-rotor solidity 0.12 and arm 6.0 m (see "
+        "`bo105.toml`).",
         "",
         "| quantity | model | published | (model - published) / \\|published\\| | note |",
         "|---|---|---|---|---|",

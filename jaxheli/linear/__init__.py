@@ -4,11 +4,14 @@ MODEL.md 2-3, 6)."""
 
 from jaxheli.linear._coupled import COUPLED_INPUTS as COUPLED_INPUTS
 from jaxheli.linear._coupled import COUPLED_STATES as COUPLED_STATES
+from jaxheli.linear._coupled import INFLOW_STATES as INFLOW_STATES
 from jaxheli.linear._coupled import CoupledModel as CoupledModel
 from jaxheli.linear._coupled import FlappingModel as FlappingModel
+from jaxheli.linear._coupled import InflowModel as InflowModel
 from jaxheli.linear._coupled import coupled as coupled
 from jaxheli.linear._coupled import coupled_matrices as coupled_matrices
 from jaxheli.linear._coupled import coupled_with_flapping as coupled_with_flapping
+from jaxheli.linear._coupled import coupled_with_inflow as coupled_with_inflow
 from jaxheli.linear._coupled import flapping_matrices as flapping_matrices
 from jaxheli.linear._coupled import residualise as residualise
 from jaxheli.linear._derivatives import BODY_FORCES as BODY_FORCES
@@ -77,6 +80,8 @@ __all__ = [
     "COUPLED_STATES",
     "CoupledModel",
     "FlappingModel",
+    "INFLOW_STATES",
+    "InflowModel",
     "LATERAL_INPUTS",
     "LATERAL_NAMES",
     "LATERAL_NONDIMENSIONAL_STATES",
@@ -103,6 +108,7 @@ __all__ = [
     "coupled",
     "coupled_matrices",
     "coupled_with_flapping",
+    "coupled_with_inflow",
     "derivatives",
     "downwash_lag",
     "flapping_matrices",

@@ -26,8 +26,10 @@ from jaxheli.linear._derivatives import BodyDerivatives, body_derivatives, downw
 from jaxheli.linear._trim import Trim, trim
 from jaxheli.model._flap_dynamics import FLAP_STATES, body_loads_with_flapping
 from jaxheli.model._flight import Flight
+from jaxheli.model._forces import assemble_loads
 from jaxheli.model._frames import inertia_tensor, pitch_rotation
 from jaxheli.model._helicopter import G, Helicopter
+from jaxheli.model._rotor import pitt_peters_dynamic, pitt_peters_rotor
 
 # ------------------------------------------------------------------------------- coupled
 COUPLED_STATES = ("u", "w", "q", "theta", "v", "p", "r", "phi", "psi")
@@ -117,13 +119,20 @@ def coupled(
     *,
     heading: bool = False,
     flapping: bool = False,
+    dynamic_inflow: bool = False,
 ):
     """Coupled body-axis model about the full trim (pitch and bank attitude).
 
     ``flapping=True`` adds the rotor's flap states (coning, longitudinal and lateral tilt and
     their rates; :func:`jaxheli.linear.coupled_with_flapping`), for feedback designs
-    whose bandwidth approaches the flap regressing mode.
+    whose bandwidth approaches the flap regressing mode. ``dynamic_inflow=True`` adds the
+    three Pitt-Peters inflow states of a ``rotor.inflow = "pitt_peters"`` rotor
+    (:func:`jaxheli.linear.coupled_with_inflow`); not both.
     """
+    if flapping and dynamic_inflow:
+        raise ValueError("coupled: flapping=True and dynamic_inflow=True together are not modelled")
+    if dynamic_inflow:
+        return coupled_with_inflow(heli, flight, trim_state, heading=heading)
     if flapping:
         return coupled_with_flapping(heli, flight, trim_state, heading=heading)
     t = trim(heli, flight) if trim_state is None else trim_state
@@ -281,3 +290,106 @@ def residualise(A, B, n_rigid: int):
     A_fy, A_ff = A[n_rigid:, :n_rigid], A[n_rigid:, n_rigid:]
     sol = jnp.linalg.solve(A_ff, jnp.concatenate([A_fy, B[n_rigid:]], axis=1))
     return A_yy - A_yf @ sol[:, :n_rigid], B[:n_rigid] - A_yf @ sol[:, n_rigid:]
+
+
+# ------------------------------------------------------------------------- inflow states
+INFLOW_STATES = ("lambda_0", "lambda_s", "lambda_c")
+
+
+class InflowModel(NamedTuple):
+    """Coupled body-axis model with the Pitt-Peters inflow states (11 states, 12 with
+    heading): ``(u, w, q, theta, v, p, r, phi[, psi], lambda_0, lambda_s, lambda_c)``, the
+    inflow over the tip speed (down +; MODEL.md 4b), inputs ``(B1, theta0, A1, theta_t)``.
+    ``derivatives``: body derivatives at frozen inflow (downwash lag with the quasi-static
+    inflow's response, as :func:`jaxheli.linear.coupled`); ``inflow``: the trim's inflow;
+    ``time_scale`` as given."""
+
+    A: jax.Array
+    B: jax.Array
+    trim: Trim
+    derivatives: BodyDerivatives
+    inflow: jax.Array
+    heading: bool
+    time_scale: jax.Array
+
+    @property
+    def n_rigid(self) -> int:
+        """Number of rigid-body states (8, or 9 with heading)."""
+        return self.A.shape[-1] - 3
+
+    @property
+    def state_names(self):
+        return COUPLED_STATES[: self.n_rigid] + INFLOW_STATES
+
+    input_names = COUPLED_INPUTS
+
+
+def coupled_with_inflow(
+    heli: Helicopter,
+    flight: Flight,
+    trim_state: Trim | None = None,
+    *,
+    heading: bool = False,
+    time_scale=1.0,
+) -> InflowModel:
+    """Coupled body-axis model with dynamic Pitt-Peters inflow, about the full trim.
+
+    The rotor's ``inflow`` must be ``"pitt_peters"``: the trim and the quasi-static model are
+    its (:func:`jaxheli.linear.coupled`); here the three inflow states follow
+    ``M d(lambda)/d(Omega t) = C - G^-1 lambda`` (:func:`jaxheli.model.pitt_peters_dynamic`),
+    the flapping quasi-static. ``time_scale`` epsilon runs the inflow ``1/epsilon`` times
+    faster: ``epsilon -> 0`` gives the quasi-static model's body roots, and the quasi-static
+    residualisation of the inflow states (:func:`residualise`) is that model for any epsilon.
+
+    Raises ``ValueError`` for a rotor with uniform inflow.
+    """
+    if heli.rotor.inflow != "pitt_peters":
+        raise ValueError(
+            f"coupled_with_inflow: rotor.inflow = {heli.rotor.inflow!r}; the inflow states "
+            "are Pitt-Peters': set rotor.inflow = 'pitt_peters'"
+        )
+    t = trim(heli, flight) if trim_state is None else trim_state
+    R = pitch_rotation(t.alpha)
+    vel0 = matvec(R, jnp.stack([flight.speed, 0.0 * flight.speed, 0.0 * flight.speed]))
+    controls = t.controls
+    rho = flight.density
+
+    def solved(v_hub, omega_shaft):
+        return pitt_peters_rotor(heli.rotor, rho, v_hub, omega_shaft, controls[:3])
+
+    zero3 = jnp.zeros(3, dtype=vel0.dtype)
+    _, x0 = assemble_loads(heli, rho, vel0, zero3, controls, solved)
+
+    def loads(z):
+        # z = (velocity 3, rates 3, controls 4, inflow 3, induced velocity at the tailplane 1)
+        c = controls + z[6:10]
+
+        def dynamic(v_hub, omega_shaft):
+            return pitt_peters_dynamic(
+                heli.rotor, rho, v_hub, omega_shaft, c[:3], x0 + z[10:13], time_scale
+            )
+
+        out, rate = assemble_loads(heli, rho, vel0 + z[0:3], z[3:6], c, dynamic, z[13])
+        v_i = out.rotor.lambda_i * heli.rotor.omega * heli.rotor.radius
+        return jnp.concatenate([out.force, out.moment, rate, v_i[None]])
+
+    J = jax.jacfwd(loads)(jnp.zeros(14, dtype=vel0.dtype))
+    # Downwash lag with the quasi-static inflow's share of dv_i/dw (as coupled_with_flapping).
+    dx_dvel = -inverse_small(J[6:9, 10:13]) @ J[6:9, 0:3]
+    dvi_dvel = J[9, 0:3] + J[9, 10:13] @ dx_dvel
+    mwdot = -downwash_lag(heli, flight, t) * J[4, 13] * jnp.sum(dvi_dvel * R[:, 2])
+    d = BodyDerivatives(
+        F=J[:3, :6], Mo=J[3:6, :6], F_c=J[:3, 6:10], Mo_c=J[3:6, 6:10], J=inertia_tensor(heli),
+        mass=heli.mass.mass + 0.0 * J[0, 0], velocity=vel0, Mwdot=mwdot, alpha=t.alpha,
+    )  # fmt: skip
+    A_r, B_r = coupled_matrices(d, t.pitch_attitude, t.roll_attitude, heading)
+    n_r = A_r.shape[0]
+    A_ri = _through_rigid_body(d, J[:3, 10:13], J[3:6, 10:13], t.pitch_attitude,
+                               t.roll_attitude, heading)  # fmt: skip
+    body_pos = jnp.array([0, 4, 1, 5, 2, 6])  # (u v w p q r) at their state positions
+    X = jnp.zeros((3, n_r + 3), dtype=J.dtype).at[:, body_pos].set(J[6:9, 0:6])
+    X = X.at[:, n_r:].set(J[6:9, 10:13])
+    Xu = J[6:9, jnp.array([8, 6, 7, 9])]  # controls (theta0 A1 B1 theta_t) -> (B1 theta0 A1 tt)
+    A = jnp.concatenate([jnp.concatenate([A_r, A_ri], axis=1), X], axis=0)
+    B = jnp.concatenate([B_r, Xu], axis=0)
+    return InflowModel(A, B, t, d, x0, heading, time_scale)

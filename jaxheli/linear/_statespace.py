@@ -38,7 +38,7 @@ STATE_UNITS = {
     "theta": "rad", "phi": "rad", "psi": "rad",
     "B1": "rad", "A1": "rad", "theta0": "rad", "theta_t": "rad",
     "a0": "rad", "a1": "rad", "b1": "rad", "a0_dot": "rad/s", "a1_dot": "rad/s",
-    "b1_dot": "rad/s",
+    "b1_dot": "rad/s", "lambda_0": "-", "lambda_s": "-", "lambda_c": "-",
     "u_hat": "-", "w_hat": "-", "v_hat": "-", "dtheta/dtau": "-", "dphi/dtau": "-",
     "dpsi/dtau": "-",
 }  # fmt: skip

@@ -35,10 +35,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxheli._solvers import inverse3, matvec3
+from jaxheli._solvers import inverse3, matvec3, solve_small
 from jaxheli.model import _rotor_closed_form as cf
 from jaxheli.model._helicopter import Rotor
-from jaxheli.model._inflow import solve_inflow, solve_pitt_peters
+from jaxheli.model._inflow import pitt_peters_gains, solve_inflow, solve_pitt_peters
 from jaxheli.pytree import replace
 
 
@@ -126,9 +126,12 @@ def rotor_loads(
         read, nor differentiated): the closed forms without those terms, the same numbers at
         about 40% of the in-plane loads' operations. For the longitudinal trim and
         derivatives (:mod:`jaxheli.linear`, :mod:`jaxheli.linear`), where those are exact
-        zeros by construction. It asserts a zero yaw rate ``omega_shaft[2]`` as well, which
-        otherwise changes the rotor's speed relative to the air (:func:`air_relative`).
+        zeros by construction. It asserts a zero yaw rate ``omega_shaft[2]`` as well (not
+        read), which otherwise changes the rotor's speed relative to the air
+        (:func:`air_relative`): the longitudinal program stays Bramwell's, to the bit.
     """
+    if rotor.inflow == "pitt_peters":
+        return pitt_peters_rotor(rotor, density, v_hub, omega_shaft, controls, symmetric)[0]
     if not symmetric:
         rotor = air_relative(rotor, omega_shaft)
     d = rotor.direction  # mirror a clockwise rotor into the anticlockwise frame
@@ -141,24 +144,6 @@ def rotor_loads(
     nu2 = 1.0 + rotor.flap_stiffness_ratio
     a_s = a * rotor.solidity
     tw = rotor.twist
-    if rotor.inflow == "pitt_peters":
-        if symmetric:  # the harmonic inflow needs the full closed forms: zeros given
-            zero = 0.0 * mux
-            muy, p_hat, A1 = zero, zero, zero
-        params = (mux, muy, p_hat, q_hat, th0, tw, A1, B1, gamma, nu2, a_s, muz)
-        C_T0 = _pitt_peters_loads(jnp.stack([0.0 * mux, 0.0 * mux, 0.0 * mux]), params)[0]
-        guess = jnp.stack(
-            [jnp.sqrt(jnp.abs(C_T0) / 2.0 + 1e-8) + jnp.abs(muz), 0.0 * mux, 0.0 * mux]
-        )
-        x = solve_pitt_peters(_pitt_peters_loads, params, mux, muy, muz, guess)
-        flap, fT, _ = _pitt_peters_flapping(x, params)
-        lam_i, lam = x[0], x[0] - muz
-        a0, a1, b1 = flap[0], flap[1], flap[2]
-        # Blade-element aerodynamics see the harmonic inflow as the rates do (u_P module notes)
-        p_hat, q_hat = p_hat - x[1], q_hat - x[2]
-        symmetric = False
-        return _finish(rotor, density, d, tip, mux, muy, lam, lam_i, p_hat, q_hat, th0, tw, A1,
-                       B1, a0, a1, b1, fT, symmetric)  # fmt: skip
     f0, f_lam = flapping((mux, muy), (p_hat, q_hat), (th0, A1, B1), tw, gamma, nu2, symmetric)
 
     # C_T = (a s / 2) mean(int f_L) is affine in the inflow lambda and the flapping.
@@ -200,6 +185,75 @@ def _finish(rotor, density, d, tip, mux, muy, lam, lam_i, p_hat, q_hat, th0, tw,
     hub_moment = jnp.stack([d * k_hub * b1, k_hub * a1, d * torque])
     C_T = thrust / (density * rotor.disc_area * tip**2)
     return RotorLoads(force, hub_moment, a0, a1, b1, lam_i, thrust, torque, C_T)
+
+
+def _pitt_peters_setup(rotor, density, v_hub, omega_shaft, controls, symmetric):
+    """The rotor's own-frame inputs for the Pitt-Peters functions (see :func:`rotor_loads`):
+    ``(d, tip, mux, muy, muz, params)``, the yaw rate already in ``rotor``."""
+    d = rotor.direction
+    tip = rotor.omega * rotor.radius
+    mux, muy, muz = v_hub[0] / tip, d * v_hub[1] / tip, v_hub[2] / tip
+    p_hat, q_hat = d * omega_shaft[0] / rotor.omega, omega_shaft[1] / rotor.omega
+    th0, A1, B1 = controls[0], controls[1], controls[2]
+    if symmetric:  # the harmonic inflow needs the full closed forms: zeros given
+        zero = 0.0 * mux
+        muy, p_hat, A1 = zero, zero, zero
+    gamma = rotor.lock_number(density)
+    nu2 = 1.0 + rotor.flap_stiffness_ratio
+    a_s = rotor.lift_slope * rotor.solidity
+    params = (mux, muy, p_hat, q_hat, th0, rotor.twist, A1, B1, gamma, nu2, a_s, muz)
+    return d, tip, mux, muy, muz, params
+
+
+def _pitt_peters_at(rotor, density, d, tip, params, x):
+    """:class:`RotorLoads` at the Pitt-Peters inflow ``x`` (flapping quasi-static with it)."""
+    mux, muy, p_hat, q_hat, th0, tw, A1, B1, _, _, _, muz = params
+    flap, fT, _ = _pitt_peters_flapping(x, params)
+    # Blade-element aerodynamics see the harmonic inflow as the rates do (u_P, module notes).
+    return _finish(rotor, density, d, tip, mux, muy, x[0] - muz, x[0], p_hat - x[1],
+                   q_hat - x[2], th0, tw, A1, B1, flap[0], flap[1], flap[2], fT, False)  # fmt: skip
+
+
+def pitt_peters_rotor(rotor: Rotor, density, v_hub, omega_shaft, controls, symmetric=False):
+    """:func:`rotor_loads` of a ``rotor.inflow = "pitt_peters"`` rotor, with its inflow:
+    ``(RotorLoads, (lambda_0, lambda_s, lambda_c))`` (over the tip speed, down +; MODEL.md 4b).
+    Arguments as :func:`rotor_loads`; ``symmetric`` asserts the same zeros, but the harmonic
+    inflow needs the general closed forms, which are given them."""
+    if not symmetric:
+        rotor = air_relative(rotor, omega_shaft)
+    d, tip, mux, muy, muz, params = _pitt_peters_setup(
+        rotor, density, v_hub, omega_shaft, controls, symmetric
+    )
+    zero = 0.0 * mux
+    C_T0 = _pitt_peters_loads(jnp.stack([zero, zero, zero]), params)[0]
+    guess = jnp.stack([jnp.sqrt(jnp.abs(C_T0) / 2.0 + 1e-8) + jnp.abs(muz), zero, zero])
+    x = solve_pitt_peters(_pitt_peters_loads, params, mux, muy, muz, guess)
+    return _pitt_peters_at(rotor, density, d, tip, params, x), x
+
+
+#: Apparent-mass matrix of the Pitt-Peters inflow states (Pitt and Peters 1981):
+#: ``diag(128/(75 pi), 16/(45 pi), 16/(45 pi))``, in units of the azimuth time ``Omega t``.
+PITT_PETERS_MASS = (128.0 / (75.0 * jnp.pi), 16.0 / (45.0 * jnp.pi), 16.0 / (45.0 * jnp.pi))
+
+
+def pitt_peters_dynamic(rotor: Rotor, density, v_hub, omega_shaft, controls, inflow,
+                        time_scale=1.0):  # fmt: skip
+    """Rotor loads with the Pitt-Peters inflow as a state, and its rate (MODEL.md 4b):
+    ``M d(inflow)/d(Omega t) = C - G^-1 inflow`` with the forcing ``C = (C_T, C_s, C_c)`` of
+    the flapping quasi-static at ``inflow``, the gain ``G`` of
+    :func:`jaxheli.model.pitt_peters_gains` and the apparent mass :data:`PITT_PETERS_MASS`.
+    ``time_scale`` epsilon runs the inflow ``1/epsilon`` times faster (``epsilon -> 0``: the
+    quasi-static inflow). Returns ``(RotorLoads, d(inflow)/dt in 1/s)``; zero rate at the
+    quasi-static inflow of :func:`pitt_peters_rotor`."""
+    rotor = air_relative(rotor, omega_shaft)
+    d, tip, mux, muy, muz, params = _pitt_peters_setup(
+        rotor, density, v_hub, omega_shaft, controls, False
+    )
+    C = jnp.stack(_pitt_peters_loads(inflow, params))
+    G = pitt_peters_gains(mux, muy, inflow[0] - muz, inflow[0])
+    rate = (C - solve_small(G, inflow)) / jnp.stack(PITT_PETERS_MASS)
+    loads = _pitt_peters_at(rotor, density, d, tip, params, inflow)
+    return loads, rate * rotor.omega / time_scale
 
 
 def _pitt_peters_flapping(x, params):
