@@ -54,13 +54,7 @@ def uh60a_body(knots, inflow="uniform"):
     fl = jaxheli.Flight(speed=knots * jaxheli.KNOT)
     t = _trim(heli, fl, lateral=True)
     d = _body(heli, fl, t)
-    m, J = float(heli.mass.mass), np.asarray(d.J)
-    F, Mo = np.asarray(d.F) / m, np.asarray(d.Mo)
-    vals = {
-        "Xu": F[0, 0], "Zw": F[2, 2], "Mu": Mo[1, 0] / J[1, 1], "Mq": Mo[1, 4] / J[1, 1],
-        "Lp": Mo[0, 3] / J[0, 0], "Nr": Mo[2, 5] / J[2, 2], "Yv": F[1, 1],
-        "Nv": Mo[2, 1] / J[2, 2],
-    }  # fmt: skip
+    vals = {k: float(v) for k, v in d.named(primed=False).items()}
     return vals, t
 
 
