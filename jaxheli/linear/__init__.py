@@ -5,14 +5,22 @@ MODEL.md 2-3, 6)."""
 from jaxheli._compile import self_compiling
 from jaxheli.linear._coupled import COUPLED_INPUTS as COUPLED_INPUTS
 from jaxheli.linear._coupled import COUPLED_STATES as COUPLED_STATES
+from jaxheli.linear._coupled import INFLOW_STATES as INFLOW_STATES
 from jaxheli.linear._coupled import CoupledModel as CoupledModel
 from jaxheli.linear._coupled import FlappingModel as FlappingModel
+from jaxheli.linear._coupled import InflowModel as InflowModel
 from jaxheli.linear._coupled import coupled as coupled
 from jaxheli.linear._coupled import coupled_matrices as coupled_matrices
 from jaxheli.linear._coupled import coupled_with_flapping as coupled_with_flapping
+from jaxheli.linear._coupled import coupled_with_inflow as coupled_with_inflow
 from jaxheli.linear._coupled import flapping_matrices as flapping_matrices
 from jaxheli.linear._coupled import residualise as residualise
+from jaxheli.linear._derivatives import BODY_FORCES as BODY_FORCES
+from jaxheli.linear._derivatives import BODY_MOMENTS as BODY_MOMENTS
+from jaxheli.linear._derivatives import BODY_NAMES as BODY_NAMES
+from jaxheli.linear._derivatives import BODY_PRIMED_NAMES as BODY_PRIMED_NAMES
 from jaxheli.linear._derivatives import BODY_STATES as BODY_STATES
+from jaxheli.linear._derivatives import BODY_UNITS as BODY_UNITS
 from jaxheli.linear._derivatives import CONTROLS as CONTROLS
 from jaxheli.linear._derivatives import LATERAL_NAMES as LATERAL_NAMES
 from jaxheli.linear._derivatives import LATERAL_UNITS as LATERAL_UNITS
@@ -73,7 +81,12 @@ coupled = self_compiling(coupled, static_argnames=("heading", "flapping"))
 coupled_with_flapping = self_compiling(coupled_with_flapping, static_argnames=("heading",))
 
 __all__ = [
+    "BODY_FORCES",
+    "BODY_MOMENTS",
+    "BODY_NAMES",
+    "BODY_PRIMED_NAMES",
     "BODY_STATES",
+    "BODY_UNITS",
     "BodyDerivatives",
     "BramwellScales",
     "CONTROLS",
@@ -81,6 +94,8 @@ __all__ = [
     "COUPLED_STATES",
     "CoupledModel",
     "FlappingModel",
+    "INFLOW_STATES",
+    "InflowModel",
     "LATERAL_INPUTS",
     "LATERAL_NAMES",
     "LATERAL_NONDIMENSIONAL_STATES",
@@ -107,6 +122,7 @@ __all__ = [
     "coupled",
     "coupled_matrices",
     "coupled_with_flapping",
+    "coupled_with_inflow",
     "derivatives",
     "downwash_lag",
     "flapping_matrices",
