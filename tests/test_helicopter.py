@@ -22,7 +22,7 @@ import jaxheli  # noqa: E402
 from jaxheli import Flight, Helicopter, get_param, presets, with_params  # noqa: E402
 from jaxheli.model import PART_TYPES, SEA_LEVEL_DENSITY  # noqa: E402
 
-PRESETS = ("bo105", "generic_articulated", "generic_hingeless", "uh60a")
+PRESETS = ("bo105", "generic_articulated", "generic_hingeless", "lynx", "uh60a")
 
 
 def preset_dict(name="generic_hingeless"):

@@ -114,9 +114,13 @@ def test_symmetric_flight_forms_are_the_general_ones_without_lateral_terms(seed)
 
     rotor = jaxheli.presets.load("bo105").rotor
     v_hub = jnp.array([rng.uniform(0, 80), 0.0, rng.uniform(-5, 5)])
-    omega = jnp.array([0.0, rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)])
+    # symmetric flight: no side velocity, roll rate, yaw rate or lateral cyclic
+    omega = jnp.array([0.0, rng.uniform(-0.3, 0.3), 0.0])
     controls = jnp.array([th0, 0.0, B1])
     general = rotor_loads(rotor, 1.225, v_hub, omega, controls)
     symmetric = rotor_loads(rotor, 1.225, v_hub, omega, controls, symmetric=True)
     for g, s in zip(general, symmetric, strict=True):
         np.testing.assert_allclose(np.asarray(s), np.asarray(g), rtol=1e-12, atol=1e-9)
+    # ... and the general path does see a yaw rate (the main rotor turns relative to the air)
+    yawing = rotor_loads(rotor, 1.225, v_hub, omega.at[2].set(0.2), controls)
+    assert not np.allclose(np.asarray(yawing[0]), np.asarray(general[0]), rtol=1e-6)

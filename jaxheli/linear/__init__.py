@@ -69,16 +69,17 @@ from jaxheli.linear._trim import trim_tolerance as trim_tolerance
 
 # Called eagerly, the public entry points run one cached jitted program per model structure
 # (jaxheli._compile); op-by-op dispatch of the trim's Newton iterations would take seconds a
-# call. Inside the user's own jit/vmap/grad they are the plain functions.
+# call. Inside the user's own jit/vmap/grad they compose as any jitted function.
 trim = self_compiling(trim, static_argnames=("lateral",))
 derivatives = self_compiling(derivatives)
 lateral_derivatives = self_compiling(lateral_derivatives)
 body_derivatives = self_compiling(body_derivatives)
 longitudinal = self_compiling(longitudinal)
 lateral = self_compiling(lateral, static_argnames=("heading",))
-coupled = self_compiling(coupled, static_argnames=("heading", "flapping"))
+coupled = self_compiling(coupled, static_argnames=("heading", "flapping", "dynamic_inflow"))
 # hub_acceleration may be traced (a weight in the model), so it is an argument, not static
 coupled_with_flapping = self_compiling(coupled_with_flapping, static_argnames=("heading",))
+coupled_with_inflow = self_compiling(coupled_with_inflow, static_argnames=("heading",))
 
 __all__ = [
     "BODY_FORCES",
