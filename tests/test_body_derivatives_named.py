@@ -17,8 +17,6 @@ from jaxheli.linear import (
 )
 from jaxheli.linear._trim import Trim, initial_guess
 
-jax.config.update("jax_enable_x64", True)
-
 _body = jax.jit(body_derivatives)
 _coupled_matrices = jax.jit(coupled_matrices, static_argnames="heading")
 

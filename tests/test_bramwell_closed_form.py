@@ -37,9 +37,6 @@ from above, inflow ``lam`` positive DOWN through the disc (Bramwell's own lambda
 from __future__ import annotations
 
 import jax
-
-jax.config.update("jax_enable_x64", True)
-
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402

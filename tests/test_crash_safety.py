@@ -16,7 +16,6 @@ import textwrap
 import time
 from pathlib import Path
 
-import jax
 import numpy as np
 import pytest
 
@@ -24,8 +23,6 @@ import jaxheli
 import jaxheli.io as jio
 import optim
 from optim.solver import CHECKPOINT_NAME
-
-jax.config.update("jax_enable_x64", True)
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _helpers import relative_match_error, sorted_roots
 
 import jaxheli
 from jaxheli.linear import coupled, coupled_with_flapping, flapping_matrices, residualise
@@ -27,8 +28,6 @@ from jaxheli.model import (
     rotor_loads_with_flapping,
 )
 from jaxheli.pytree import replace
-
-jax.config.update("jax_enable_x64", True)
 
 BASE = jaxheli.presets.load("generic_hingeless")
 K0 = float(BASE.rotor.hub_stiffness)
@@ -214,20 +213,6 @@ def _roots(A):
     return np.asarray(jaxheli.roots(jnp.asarray(A)))
 
 
-def _sorted(ev):
-    ev = np.asarray(ev)
-    return ev[np.lexsort((np.round(ev.imag, 9), np.round(ev.real, 9)))]
-
-
-def _match_error(got, want):
-    """Largest relative distance from each wanted root to a distinct nearest got root."""
-    got, worst = list(got), 0.0
-    for z in want:
-        k = int(np.argmin([abs(z - g) for g in got]))
-        worst = max(worst, abs(z - got.pop(k)) / max(1.0, abs(z)))
-    return worst
-
-
 @pytest.mark.parametrize("speed", [0.0, 40.0], ids=["hover", "40mps"])
 def test_residualised_flap_states_give_the_quasi_static_coupled_model(speed):
     """Quasi-steady elimination of the flap states (no hub-acceleration forcing) is exactly
@@ -239,12 +224,14 @@ def test_residualised_flap_states_give_the_quasi_static_coupled_model(speed):
     A_r, B_r = residualise(jnp.asarray(m.A), jnp.asarray(m.B), 8)
     np.testing.assert_allclose(A_r, c.A, rtol=0, atol=1e-10 * np.abs(c.A).max())
     np.testing.assert_allclose(B_r, c.B, rtol=0, atol=1e-10 * np.abs(c.B).max())
-    np.testing.assert_allclose(_sorted(_roots(A_r)), _sorted(_roots(c.A)), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(
+        sorted_roots(_roots(A_r)), sorted_roots(_roots(c.A)), rtol=0, atol=1e-8
+    )
     np.testing.assert_allclose(m.derivatives.Mwdot, c.derivatives.Mwdot, rtol=1e-10, atol=1e-14)
     if speed > 0:
         assert abs(float(c.derivatives.Mwdot)) > 1e-3  # the downwash lag is exercised
     # The flap states really couple: frozen flapping is far from the quasi-static model.
-    assert _match_error(_roots(m.A[:8, :8]), _roots(c.A)) > 0.1
+    assert relative_match_error(_roots(m.A[:8, :8]), _roots(c.A)) > 0.1
 
 
 @pytest.mark.parametrize("hub_acceleration", [False, True])
@@ -256,7 +243,7 @@ def test_fast_flapping_limit_recovers_the_quasi_static_roots(speed, hub_accelera
     for eps in (1.0, 1e-2, 1e-3):
         ev = _roots(_case(speed, hub_acceleration, eps)[0].A)
         body = ev[np.argsort(np.abs(ev))[:8]]
-        errors.append(_match_error(body, want))
+        errors.append(relative_match_error(body, want))
         if eps < 1:
             assert np.abs(ev).max() > 0.5 * float(BASE.rotor.omega) / eps  # flap roots move out
     assert errors[0] > 0.1  # at the physical time scale flapping matters

@@ -15,8 +15,6 @@ import pytest
 import jaxheli
 from jaxheli.linear import LONGITUDINAL_NAMES
 
-jax.config.update("jax_enable_x64", True)
-
 HELI = jaxheli.presets.load("generic_hingeless")
 PARAM_NAMES = ("rotor.hub_stiffness", "tailplane.volume_ratio", "speed", "mass.mass")
 

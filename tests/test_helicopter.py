@@ -4,19 +4,16 @@ No trim or roots here: these tests only exercise the description (``jaxheli.heli
 ``jaxheli.flight``, ``jaxheli.presets``, ``jaxheli._pytree``) and stay fast.
 """
 
-import copy
 import dataclasses
 import math
 import re
 import tomllib
 
 import jax
-
-jax.config.update("jax_enable_x64", True)
-
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from _helpers import preset_toml  # noqa: E402
 
 import jaxheli  # noqa: E402
 from jaxheli import Flight, Helicopter, get_param, presets, with_params  # noqa: E402
@@ -25,15 +22,9 @@ from jaxheli.model import PART_TYPES, SEA_LEVEL_DENSITY  # noqa: E402
 PRESETS = ("bo105", "generic_articulated", "generic_hingeless", "lynx", "uh60a")
 
 
-def preset_dict(name="generic_hingeless"):
-    """The raw TOML mapping of a preset (a fresh deep copy, safe to edit)."""
-    with presets.path(name).open("rb") as fh:
-        return copy.deepcopy(tomllib.load(fh))
-
-
 def build(changes=None, remove=(), name="generic_hingeless"):
     """``Helicopter.from_dict`` of a preset with ``{"sec.key": value}`` changes applied."""
-    data = preset_dict(name)
+    data = preset_toml(name)
     for path in remove:
         sec, _, key = path.partition(".")
         if key:
@@ -182,7 +173,7 @@ def test_from_toml_uses_file_stem_when_no_name(tmp_path):
     p.write_text("\n".join(ln for ln in lines if not ln.startswith("name =")))
     h = Helicopter.from_toml(p)
     assert h.name == "x"
-    assert h.mass.mass == preset_dict()["mass"]["mass"]
+    assert h.mass.mass == preset_toml()["mass"]["mass"]
 
 
 def test_from_toml_missing_file_and_bad_toml(tmp_path):
@@ -356,7 +347,7 @@ def test_missing_part_section_is_an_error_naming_it(sec):
 
 @pytest.mark.parametrize("sec", ["fuselage", "tailplane", "fin", "tail_rotor"])
 def test_absent_part_declared_in_so_many_words(sec, tmp_path):
-    data = preset_dict()
+    data = preset_toml()
     data[sec] = {"absent": True}
     h = Helicopter.from_dict(data)
     assert getattr(h, sec).absent
@@ -397,20 +388,20 @@ def test_absent_part_declared_in_so_many_words(sec, tmp_path):
 
 
 def test_absent_part_with_other_keys_or_a_non_boolean_flag():
-    data = preset_dict()
+    data = preset_toml()
     data["tailplane"]["absent"] = True
     with pytest.raises(ValueError, match=r"absent = true and also .*tailplane.area"):
         Helicopter.from_dict(data)
     data["tailplane"] = {"absent": "yes"}
     with pytest.raises(TypeError, match=r"tailplane.absent = 'yes'"):
         Helicopter.from_dict(data)
-    data = preset_dict()
+    data = preset_toml()
     data["fin"]["absent"] = False  # explicit "present" is fine
     assert not Helicopter.from_dict(data).fin.absent
 
 
 def test_parameters_of_an_absent_part_cannot_be_set(heli):
-    data = preset_dict()
+    data = preset_toml()
     data["tailplane"] = {"absent": True}
     h = Helicopter.from_dict(data)
     for path in ("tailplane.area", "tailplane.volume_ratio"):
@@ -424,7 +415,7 @@ def test_missing_required_key_names_it():
 
 
 def test_section_that_is_not_a_table():
-    data = preset_dict()
+    data = preset_toml()
     data["fin"] = 3.0
     with pytest.raises(TypeError, match=r"\[fin\] must be a table"):
         Helicopter.from_dict(data)
@@ -866,7 +857,7 @@ def test_flight_grad_and_jit(heli):
 
 
 def test_full_trim_without_a_tail_rotor_is_an_error_naming_it():
-    data = preset_dict()
+    data = preset_toml()
     data["tail_rotor"] = {"absent": True}
     h = Helicopter.from_dict(data)
     with pytest.raises(ValueError, match=r"\[tail_rotor\] is absent.*lateral=False"):

@@ -13,8 +13,6 @@ import pytest
 
 import jaxheli
 
-jax.config.update("jax_enable_x64", True)
-
 PRESETS = jaxheli.presets.names()
 HOVER = jaxheli.Flight(speed=0.0)
 _model = jax.jit(jaxheli.longitudinal)

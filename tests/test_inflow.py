@@ -19,8 +19,6 @@ from jaxheli.model._inflow import (
 from jaxheli.model._rotor import _pitt_peters_loads
 from jaxheli.pytree import replace
 
-jax.config.update("jax_enable_x64", True)
-
 CHI_DEG = (0.0, 15.0, 30.0, 60.0, 85.0)
 
 

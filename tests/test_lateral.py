@@ -4,13 +4,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _helpers import sorted_roots
 
 import jaxheli
 from jaxheli.linear import body_derivatives, coupled, coupled_matrices, lateral
 from jaxheli.model import rotate_derivatives
 from jaxheli.pytree import replace
-
-jax.config.update("jax_enable_x64", True)
 
 HOVER = jaxheli.Flight(speed=0.0)
 _trim = jax.jit(jaxheli.trim)
@@ -18,11 +17,6 @@ _lateral = jax.jit(lateral, static_argnames="heading")
 _coupled = jax.jit(coupled, static_argnames="heading")
 _longitudinal = jax.jit(jaxheli.longitudinal)
 _body = jax.jit(body_derivatives)
-
-
-def _sorted(ev):
-    ev = np.asarray(ev)
-    return ev[np.lexsort((np.round(ev.imag, 9), np.round(ev.real, 9)))]
 
 
 @pytest.mark.parametrize("preset", jaxheli.presets.names())
@@ -123,9 +117,9 @@ def test_coupled_without_cross_coupling_is_the_union(coupled_case):
             np.asarray(jaxheli.roots(_lateral(heli, flight, level, heading=False).A)),
         ]
     )
-    np.testing.assert_allclose(_sorted(jaxheli.roots(A)), _sorted(union), atol=1e-9)
+    np.testing.assert_allclose(sorted_roots(jaxheli.roots(A)), sorted_roots(union), atol=1e-9)
     # And the cross-coupling matters for a hingeless rotor: the full model's roots differ.
-    assert np.max(np.abs(_sorted(jaxheli.roots(cm.A)) - _sorted(union))) > 1e-3
+    assert np.max(np.abs(sorted_roots(jaxheli.roots(cm.A)) - sorted_roots(union))) > 1e-3
 
 
 def test_body_derivatives_are_rotated_wind_derivatives(coupled_case):
@@ -146,8 +140,8 @@ def test_body_derivatives_are_rotated_wind_derivatives(coupled_case):
 def test_lateral_nondimensional_roots_are_t_hat_times_dimensional(speed):
     lm = _lateral(jaxheli.presets.load("bo105"), jaxheli.Flight(speed=speed))
     np.testing.assert_allclose(
-        _sorted(jaxheli.roots(lm.A_hat)),
-        _sorted(np.asarray(jaxheli.roots(lm.A)) * float(lm.t_hat)),
+        sorted_roots(jaxheli.roots(lm.A_hat)),
+        sorted_roots(np.asarray(jaxheli.roots(lm.A)) * float(lm.t_hat)),
         atol=1e-10,
     )
 
@@ -181,7 +175,9 @@ def test_bramwell_lateral_determinant_has_the_matrix_roots(climb):
     lm = _lateral(jaxheli.presets.load("uh60a"), flight)
     coeffs = _lateral_determinant_by_hand(lm.derivatives, flight, float(lm.trim.bank_angle))
     assert coeffs.size == 6  # quintic: (v, phi, psi) with two second-order rows
-    np.testing.assert_allclose(_sorted(np.roots(coeffs)), _sorted(jaxheli.roots(lm.A)), atol=1e-7)
+    np.testing.assert_allclose(
+        sorted_roots(np.roots(coeffs)), sorted_roots(jaxheli.roots(lm.A)), atol=1e-7
+    )
 
 
 # ------------------------------------------------------------------------------ gradients

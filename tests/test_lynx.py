@@ -14,8 +14,6 @@ import pytest
 import jaxheli
 from jaxheli.linear import coupled
 
-jax.config.update("jax_enable_x64", True)
-
 KNOTS = (0.0, 20.0, 40.0, 60.0, 80.0, 100.0, 120.0)
 # The same jitted function as tests/test_lateral.py: one compilation through the shared cache.
 _coupled = jax.jit(coupled, static_argnames="heading")

@@ -3,7 +3,6 @@ names from the physics (presets, a constructed lateral model, a coupled model)."
 
 from __future__ import annotations
 
-import jax
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
@@ -11,8 +10,6 @@ from test_roots_robust import PRESETS, SWEEP, preset_sweep
 
 from jaxheli import eig as R
 from jaxheli import modes
-
-jax.config.update("jax_enable_x64", True)
 
 
 @pytest.mark.parametrize("shape", [(1, 1), (5, 5), (8, 8), (12, 12), (4, 9), (9, 4)])

@@ -15,8 +15,6 @@ from hypothesis import strategies as st
 from jaxheli import eig as R
 from jaxheli import objectives as O
 
-jax.config.update("jax_enable_x64", True)
-
 LAM = jnp.array([0.1 + 0.4j, 0.1 - 0.4j, -0.3 + 0j, -2.0 + 1.5j, -2.0 - 1.5j, -0.05 + 0j])
 
 

@@ -27,8 +27,6 @@ import jaxheli
 import optim
 from optim.design import Design
 
-jax.config.update("jax_enable_x64", True)
-
 HELI = jaxheli.presets.load("generic_hingeless")
 
 # --------------------------------------------------------------------------- shared problems

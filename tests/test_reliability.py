@@ -24,7 +24,6 @@ from jaxheli.model import PlausibilityWarning, plausibility_warnings
 from jaxheli.pytree import replace
 
 S = jaxheli.sweeps
-jax.config.update("jax_enable_x64", True)
 
 HELI = jaxheli.presets.load("generic_hingeless")
 PRESETS = {n: jaxheli.presets.load(n) for n in jaxheli.presets.names()}

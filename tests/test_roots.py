@@ -8,8 +8,6 @@ import pytest
 
 import jaxheli
 
-jax.config.update("jax_enable_x64", True)
-
 
 def _random_matrix(seed, n=4):
     return np.random.default_rng(seed).standard_normal((n, n))

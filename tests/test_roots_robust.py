@@ -11,9 +11,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _helpers import assignment_error
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.optimize import linear_sum_assignment
 
 import jaxheli
 
@@ -24,8 +24,6 @@ from jaxheli.eig import _complex as eig_complex
 from jaxheli.eig import _hessenberg as eig_hessenberg
 from jaxheli.eig import _jvp as eig_jvp
 from jaxheli.eig import _polynomial as eig_polynomial
-
-jax.config.update("jax_enable_x64", True)
 
 METHODS = ("lapack", "aberth", "closed")
 PRESETS = ("bo105", "generic_articulated")
@@ -85,12 +83,6 @@ def _quantities(lam):
 def _quantity_fns(method):
     f = jax.jit(lambda A: _quantities(R.roots(A, method)))
     return f, jax.jit(jax.jacrev(f))
-
-
-def _match_error(a, b):
-    C = np.abs(a[:, None] - b[None, :])
-    i, j = linear_sum_assignment(C)
-    return C[i, j].max()
 
 
 def _check_order_and_conjugates(lam):
@@ -171,7 +163,7 @@ def test_backends_agree_with_numpy_and_control(n, tol_gauss, tol_stiff):
     for method in ["closed"] if n == 3 else _methods_for(n):  # n = 3: the cubic formula
         lam = _eig(method, As)
         for a, b, A, t in zip(lam, ref, As, tol, strict=True):
-            assert _match_error(a, b) <= t * np.linalg.norm(A), method
+            assert assignment_error(a, b) <= t * np.linalg.norm(A), method
             _check_order_and_conjugates(a)
         for A, p in zip(As[:3], lam[:3], strict=True):
             wn_c, z_c, p_c = control.damp(control.ss(A, np.zeros((n, 1)), np.eye(n), 0), False)
@@ -189,7 +181,7 @@ def test_backends_on_the_presets_agree_with_numpy_and_control():
         lams = _eig(method, As)
         for (name, V), A, lam in zip(mats, As, lams, strict=True):
             _check_order_and_conjugates(lam)
-            assert _match_error(lam, np.linalg.eigvals(A)) <= 1e-12 * np.linalg.norm(A), (
+            assert assignment_error(lam, np.linalg.eigvals(A)) <= 1e-12 * np.linalg.norm(A), (
                 name,
                 V,
                 method,

@@ -24,13 +24,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.optimize import linear_sum_assignment
+from _helpers import assignment_error
 
 # The module, not the function of the same name that ``jaxheli`` exports.
 from jaxheli import eig as R
 from jaxheli import objectives
-
-jax.config.update("jax_enable_x64", True)
 
 EPS = float(np.finfo(np.float64).eps)
 SCALES = (1e-6, 1e-3, 1.0, 1e3, 1e6)
@@ -318,17 +316,11 @@ def results(n):
     return {method: _run(method, As) for method in METHODS[n]}
 
 
-def _match_error(a, b):
-    C = np.abs(a[:, None] - b[None, :])
-    i, j = linear_sum_assignment(C)
-    return C[i, j].max()
-
-
 def _errors(n):
     As, lams, case, jordan = family(n)
     norms = np.linalg.norm(As, axis=(1, 2))
     return {
-        m: np.array([_match_error(a, b) for a, b in zip(lam, lams, strict=True)]) / norms
+        m: np.array([assignment_error(a, b) for a, b in zip(lam, lams, strict=True)]) / norms
         for m, (_, lam) in results(n).items()
     }, norms
 
@@ -444,4 +436,4 @@ def test_the_closed_form_on_the_cases_of_the_issue(name):
     0``."""
     _, lams, case, _ = family(4)
     member = np.flatnonzero(case == [c[0] for c in CASES[4]()].index(name))[2]  # V = I, 1.0
-    assert _match_error(results(4)["closed"][1][member], lams[member]) <= 1e-14
+    assert assignment_error(results(4)["closed"][1][member], lams[member]) <= 1e-14

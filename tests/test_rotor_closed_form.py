@@ -14,8 +14,6 @@ import jaxheli
 from jaxheli.model import _rotor_closed_form as cf
 from jaxheli.model import flapping, rotor_loads
 
-jax.config.update("jax_enable_x64", True)
-
 _X, _W = np.polynomial.legendre.leggauss(3)
 R = 0.5 * (_X + 1.0)[:, None]
 W = 0.5 * _W[:, None]

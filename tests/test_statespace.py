@@ -4,18 +4,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _helpers import sorted_roots
 
 import jaxheli
 
-jax.config.update("jax_enable_x64", True)
-
 _model = jax.jit(jaxheli.longitudinal)
 HINGELESS = jaxheli.presets.load("generic_hingeless")
-
-
-def _sorted(ev):
-    ev = np.asarray(ev)
-    return ev[np.lexsort((ev.imag, ev.real))]
 
 
 @pytest.fixture(scope="module", params=[0.0, 0.1, 0.25, 0.35], ids=lambda m: f"mu{m}")
@@ -30,7 +24,10 @@ def test_nondimensional_roots_are_t_hat_times_dimensional(model):
     lam = np.asarray(jaxheli.roots(m.A))
     lam_hat = np.asarray(jaxheli.roots(m.A_hat))
     np.testing.assert_allclose(
-        _sorted(lam_hat), _sorted(lam * float(m.t_hat)), rtol=1e-10, atol=1e-12
+        sorted_roots(lam_hat),
+        sorted_roots(lam * float(m.t_hat)),
+        rtol=1e-10,
+        atol=1e-12,
     )
 
 
@@ -79,7 +76,10 @@ def test_quartic_expanded_by_hand_has_the_matrix_roots(model):
     coeffs = _quartic_by_hand(m.derivatives, flight)
     assert coeffs.size == 5 and coeffs[0] == pytest.approx(1.0)
     np.testing.assert_allclose(
-        _sorted(np.roots(coeffs)), _sorted(jaxheli.roots(m.A)), rtol=1e-7, atol=1e-9
+        sorted_roots(np.roots(coeffs)),
+        sorted_roots(jaxheli.roots(m.A)),
+        rtol=1e-7,
+        atol=1e-9,
     )
     np.testing.assert_allclose(
         np.asarray(jaxheli.characteristic_polynomial(m.A)), coeffs, rtol=1e-9, atol=1e-12
@@ -100,10 +100,17 @@ def test_hover_cubic_times_heave_subsidence_is_the_hover_quartic(shaft_tilt):
     quartic = np.polymul(cubic, [1.0, -float(d.Zw)])
     tol = 1e-7 if shaft_tilt is not None else 1e-2
     np.testing.assert_allclose(
-        _sorted(np.roots(quartic)), _sorted(jaxheli.roots(m.A)), rtol=tol, atol=tol * 1e-2
+        sorted_roots(np.roots(quartic)),
+        sorted_roots(jaxheli.roots(m.A)),
+        rtol=tol,
+        atol=tol * 1e-2,
     )
     cubic_roots = np.asarray(jaxheli.polynomial_roots(jnp.asarray(cubic)))
-    np.testing.assert_allclose(_sorted(cubic_roots), _sorted(np.roots(cubic)), rtol=1e-9)
+    np.testing.assert_allclose(
+        sorted_roots(cubic_roots),
+        sorted_roots(np.roots(cubic)),
+        rtol=1e-9,
+    )
     # The hover oscillation is unstable (Bramwell 5.4): a complex pair with positive real part.
     assert np.any((cubic_roots.imag > 0) & (cubic_roots.real > 0))
 

@@ -32,8 +32,6 @@ from jaxheli._solvers import newton, newton_solve
 from jaxheli.model import KNOT
 from optim.design import Design
 
-jax.config.update("jax_enable_x64", True)
-
 HELI = jaxheli.presets.load("generic_hingeless")
 K0 = float(HELI.rotor.hub_stiffness)
 SPEEDS = (40.0, 102.9, 120.0)  # m/s: converged, failed, failed

@@ -14,8 +14,6 @@ import jaxheli
 from jaxheli import Flight, presets, validity, with_params
 from jaxheli.pytree import leaf_fields
 
-jax.config.update("jax_enable_x64", True)
-
 HELI = presets.load("generic_hingeless")
 FLIGHT = Flight(speed=40.0)
 BIT = validity.PARAMETER_OUT_OF_RANGE

@@ -16,8 +16,6 @@ from jaxheli.model import assemble_loads, rotor_loads
 from jaxheli.model._rotor import actuator_disc_thrust
 from jaxheli.pytree import replace
 
-jax.config.update("jax_enable_x64", True)
-
 PRESETS = jaxheli.presets.names()
 
 

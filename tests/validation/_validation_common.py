@@ -10,8 +10,6 @@ import numpy as np
 import jaxheli
 from jaxheli.pytree import replace
 
-jax.config.update("jax_enable_x64", True)
-
 N_BATCH = 22  #: rows of the batched load evaluation (11 central-difference pairs)
 
 

@@ -16,7 +16,6 @@ to machine precision.
 A sign or factor error in any derivative is therefore many orders of magnitude above it.
 """
 
-import jax
 import numpy as np
 import pytest
 from _validation_common import N_BATCH, flight, load, loads_batch, trim
@@ -24,8 +23,6 @@ from _validation_common import lateral_derivatives as jaxheli_lat
 from _validation_common import longitudinal_derivatives as jaxheli_lon
 
 from jaxheli.linear import LATERAL_NAMES, LONGITUDINAL_NAMES
-
-jax.config.update("jax_enable_x64", True)
 
 PRESETS = ("uh60a", "bo105")
 SPEEDS = (0.0, 40.0)

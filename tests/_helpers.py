@@ -1,0 +1,42 @@
+"""Helpers shared by several test files (float64 is set once, in conftest.py)."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from jaxheli import presets
+
+
+def sorted_roots(ev, decimals: int | None = 9) -> np.ndarray:
+    """Roots in ascending (real, imaginary) order; ``decimals`` rounds the sort keys so that
+    roots equal to rounding keep a fixed order (None: exact keys)."""
+    ev = np.asarray(ev)
+    if decimals is None:
+        return ev[np.lexsort((ev.imag, ev.real))]
+    return ev[np.lexsort((np.round(ev.imag, decimals), np.round(ev.real, decimals)))]
+
+
+def assignment_error(a, b) -> float:
+    """Largest distance between two root sets matched one to one (minimum-cost assignment)."""
+    C = np.abs(np.asarray(a)[:, None] - np.asarray(b)[None, :])
+    i, j = linear_sum_assignment(C)
+    return float(C[i, j].max())
+
+
+def relative_match_error(got, want) -> float:
+    """Largest relative distance from each wanted root to a distinct nearest got root."""
+    got, worst = list(got), 0.0
+    for z in want:
+        k = int(np.argmin([abs(z - g) for g in got]))
+        worst = max(worst, abs(z - got.pop(k)) / max(1.0, abs(z)))
+    return worst
+
+
+def preset_toml(name: str = "generic_hingeless") -> dict:
+    """The raw TOML mapping of a preset file (a fresh deep copy, safe to edit)."""
+    with presets.path(name).open("rb") as fh:
+        return copy.deepcopy(tomllib.load(fh))
