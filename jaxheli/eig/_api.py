@@ -5,6 +5,7 @@ derivative rules are described in ``docs/EIGENVALUES.md``."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import partial
 from typing import Literal
 
@@ -12,6 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import lax
+from jax.typing import ArrayLike
 
 from jaxheli._numerics import format_number as _num
 from jaxheli.eig._complex import LN2, _complex_dtype, _safe_abs
@@ -28,18 +30,31 @@ METHODS: tuple[str, ...] = ("lapack", "aberth", "closed")
 # ---------------------------------------------------------------------------------------------
 
 
-def roots(A: jax.Array, method: Method = "lapack", *, eps: float | None = None) -> jax.Array:
-    """Eigenvalues of the real square matrix ``A`` (..., n, n), complex, in a fixed order.
+def roots(A: ArrayLike, method: Method = "lapack", *, eps: float | None = None) -> jax.Array:
+    """Eigenvalues of the real square matrix ``A``, complex, in a fixed order.
 
     Order: real part descending (least stable first), then imaginary part descending, so a
     conjugate pair comes out as ``(s + i w, s - i w)``; pairs are exactly conjugate and real
-    roots have an imaginary part of exactly 0. ``method`` is ``"lapack"`` (default),
-    ``"aberth"`` (pure XLA, any n) or ``"closed"`` (pure XLA, n <= 4); see
-    ``docs/EIGENVALUES.md`` for their accuracy. Differentiable (``custom_jvp``; the pure-XLA
+    roots have an imaginary part of exactly 0. Differentiable (``custom_jvp``; the pure-XLA
     backends twice), with a regularised derivative where eigenvalues coincide or the matrix is
-    defective (``docs/EIGENVALUES.md``; ``eps`` is its threshold on the relative validity
-    radius ``rho_i``, default :func:`default_regularization`, 0 to switch it off). Batched
-    over leading axes and by ``vmap``; compiled (``jit``) per shape, also when called eagerly.
+    defective (``docs/EIGENVALUES.md``). Batched over leading axes and by ``vmap``; compiled
+    (``jit``) per shape, also when called eagerly.
+
+    Args:
+        A: real matrix, shape ``(..., n, n)``; an integer matrix is converted to the default
+            float dtype. A state matrix in 1/s has its roots in 1/s.
+        method: ``"lapack"`` (default), ``"aberth"`` (pure XLA, any n) or ``"closed"`` (pure
+            XLA, n <= 4); see ``docs/EIGENVALUES.md`` for their accuracy.
+        eps: threshold of the regularised derivative on the relative validity radius ``rho_i``;
+            ``None`` for :func:`default_regularization`, 0 to switch the regularisation off.
+
+    Returns:
+        The eigenvalues, complex, shape ``(..., n)``, in the order above.
+
+    Raises:
+        ValueError: ``A`` is not square ``(..., n, n)``, ``method`` is not one of
+            :data:`METHODS`, or ``method="closed"`` with n > 4.
+        TypeError: ``A`` is complex.
     """
     A = jnp.asarray(A)
     if A.ndim < 2 or A.shape[-1] != A.shape[-2]:
@@ -88,61 +103,115 @@ def _power_of_two_scaled(fun, A):
 
 
 def spectral_abscissa(lam: jax.Array, axis: int = -1) -> jax.Array:
-    """``max Re(lambda)`` along ``axis`` (1/s): the growth rate of the least stable mode.
+    """``max Re(lambda)`` along ``axis``: the growth rate of the least stable mode.
 
     Differentiable almost everywhere; where several roots share the maximum (a conjugate
     pair, always) the gradient is shared equally between them. Near a defective (Jordan)
     root its derivative grows like ``1/sqrt(gap)``: for optimisation use the smooth
     :func:`jaxheli.objectives.smooth_spectral_abscissa`.
+
+    Args:
+        lam: roots, complex (1/s for dimensional roots).
+        axis: the axis of the roots of one matrix.
+
+    Returns:
+        The largest real part (1/s for dimensional roots), ``lam``'s shape without ``axis``;
+        positive means unstable.
     """
     return jnp.max(jnp.real(lam), axis=axis)
 
 
 def natural_frequency(lam: jax.Array) -> jax.Array:
-    """|lambda| (rad/s for dimensional roots); 0 at lambda = 0 with a finite gradient."""
+    """Natural frequency ``|lambda|``, 0 at ``lambda = 0`` with a finite gradient.
+
+    Args:
+        lam: roots, complex, any shape.
+
+    Returns:
+        ``|lambda|`` (rad/s for dimensional roots), ``lam``'s shape.
+    """
     return _safe_abs(lam)
 
 
 def damping_ratio(lam: jax.Array) -> jax.Array:
-    """zeta = -Re(lambda)/|lambda|; 0 at lambda = 0 (finite gradient)."""
+    """Damping ratio ``zeta = -Re(lambda) / |lambda|``, 0 at ``lambda = 0`` (finite gradient).
+
+    Args:
+        lam: roots, complex, any shape.
+
+    Returns:
+        ``zeta``, real, ``lam``'s shape: positive for decaying roots, negative for growing ones,
+        1 for a stable real root.
+    """
     mag = _safe_abs(lam)
     pos = mag > 0
     return jnp.where(pos, -lam.real / jnp.where(pos, mag, 1.0), 0.0)
 
 
 def period(lam: jax.Array) -> jax.Array:
-    """Period of oscillation 2 pi / |Im(lambda)| (s); inf for real roots."""
+    """Period of oscillation ``2 pi / |Im(lambda)|``.
+
+    Args:
+        lam: roots, complex (1/s), any shape.
+
+    Returns:
+        The period (s), ``lam``'s shape; ``inf`` for real roots.
+    """
     w = jnp.abs(lam.imag)
     pos = w > 0
     return jnp.where(pos, 2.0 * jnp.pi / jnp.where(pos, w, 1.0), jnp.inf)
 
 
 def time_to_half(lam: jax.Array) -> jax.Array:
-    """Time to half amplitude ln 2 / (-Re lambda) (s) for decaying roots, else inf."""
+    """Time to half amplitude ``ln 2 / (-Re lambda)``.
+
+    Args:
+        lam: roots, complex (1/s), any shape.
+
+    Returns:
+        The time (s), ``lam``'s shape, for decaying roots; ``inf`` for the others.
+    """
     s = -lam.real
     pos = s > 0
     return jnp.where(pos, LN2 / jnp.where(pos, s, 1.0), jnp.inf)
 
 
 def time_to_double(lam: jax.Array) -> jax.Array:
-    """Time to double amplitude ln 2 / Re(lambda) (s) for growing roots, else inf."""
+    """Time to double amplitude ``ln 2 / Re(lambda)``.
+
+    Args:
+        lam: roots, complex (1/s), any shape.
+
+    Returns:
+        The time (s), ``lam``'s shape, for growing roots; ``inf`` for the others.
+    """
     s = lam.real
     pos = s > 0
     return jnp.where(pos, LN2 / jnp.where(pos, s, 1.0), jnp.inf)
 
 
 def characteristic_polynomial(
-    A: jax.Array, method: Literal["hessenberg", "faddeev-leverrier"] = "hessenberg"
+    A: ArrayLike, method: Literal["hessenberg", "faddeev-leverrier"] = "hessenberg"
 ) -> jax.Array:
-    """Coefficients of det(s I - A), highest power first (leading 1); batched over leading axes.
+    """Coefficients of ``det(s I - A)``; batched over leading axes.
 
-    ``"hessenberg"`` (default): balancing, Householder reduction to Hessenberg form and La
-    Budde's recursion, which stays accurate for stiff 8- and 12-state spectra; its derivative
-    (``custom_jvp``) is the exact ``dc_k = -trace(M_{k-1} dA)`` with the adjugate polynomial
-    ``adj(s I - A) = sum_k s^(n-1-k) M_k``, a polynomial in ``A``: smooth everywhere, defective
-    and derogatory matrices included (it never differentiates through the reduction).
-    ``"faddeev-leverrier"``: the trace recursion, exact in exact arithmetic and fine for the 4- and
-    5-state models, numerically unusable from n = 8 on stiff spectra.
+    Args:
+        A: real matrix, shape ``(..., n, n)``; an integer matrix is converted to the default
+            float dtype.
+        method: ``"hessenberg"`` (default): balancing, Householder reduction to Hessenberg form
+            and La Budde's recursion, which stays accurate for stiff 8- and 12-state spectra;
+            its derivative (``custom_jvp``) is the exact ``dc_k = -trace(M_{k-1} dA)`` with the
+            adjugate polynomial ``adj(s I - A) = sum_k s^(n-1-k) M_k``, a polynomial in ``A``:
+            smooth everywhere, defective and derogatory matrices included (it never
+            differentiates through the reduction). ``"faddeev-leverrier"``: the trace
+            recursion, exact in exact arithmetic and fine for the 4- and 5-state models,
+            numerically unusable from n = 8 on stiff spectra.
+
+    Returns:
+        The coefficients, shape ``(..., n + 1)``, highest power first (leading 1).
+
+    Raises:
+        ValueError: ``method`` is neither ``"hessenberg"`` nor ``"faddeev-leverrier"``.
     """
     A = jnp.asarray(A)
     if not jnp.issubdtype(A.dtype, jnp.floating):
@@ -162,12 +231,22 @@ def _charpoly_batched(A):
     return fun(A)
 
 
-def polynomial_roots(coeffs: jax.Array, method: Method = "lapack") -> jax.Array:
-    """Roots of a real polynomial (highest power first, leading coefficient non-zero), in the
-    order of :func:`roots`, batched over leading axes.
+def polynomial_roots(coeffs: ArrayLike, method: Method = "lapack") -> jax.Array:
+    """Roots of a real polynomial, in the order of :func:`roots`, batched over leading axes.
 
-    The eigenvalues of the companion matrix with :func:`roots` and its ``method``
-    (``"closed"`` for degree <= 4); differentiable through the companion matrix.
+    The eigenvalues of the companion matrix with :func:`roots` and its ``method``;
+    differentiable through the companion matrix.
+
+    Args:
+        coeffs: real coefficients, shape ``(..., n + 1)``, highest power first, leading
+            coefficient non-zero.
+        method: the backend of :func:`roots` (``"closed"`` for degree <= 4).
+
+    Returns:
+        The ``n`` roots, complex, shape ``(..., n)``.
+
+    Raises:
+        ValueError: from :func:`roots`: an unknown ``method``, or ``"closed"`` with degree > 4.
     """
     coeffs = jnp.asarray(coeffs)
     if not jnp.issubdtype(coeffs.dtype, jnp.floating):
@@ -180,12 +259,25 @@ def polynomial_roots(coeffs: jax.Array, method: Method = "lapack") -> jax.Array:
     return roots(comp, method=method)
 
 
-def damp(lam: jax.Array):
-    """``(wn, zeta, poles)`` like ``control.damp`` (without printing)."""
+def damp(lam: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """``(wn, zeta, poles)`` like ``control.damp`` (without printing).
+
+    Args:
+        lam: roots, complex, any shape.
+
+    Returns:
+        ``(natural_frequency(lam), damping_ratio(lam), lam)``, each ``lam``'s shape.
+    """
     return natural_frequency(lam), damping_ratio(lam), lam
 
 
-def damp_table(lam, *, names=None, time_unit: str = "s", validity: int | None = None) -> str:
+def damp_table(
+    lam: ArrayLike,
+    *,
+    names: Sequence[str] | None = None,
+    time_unit: str = "s",
+    validity: int | None = None,
+) -> str:
     """A ``damp``-style table: eigenvalue (1/s), damping ratio, natural frequency (rad/s),
     period, time to half and time to double amplitude (s), every column with its unit.
 

@@ -9,6 +9,7 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 from jax import lax
+from jax.typing import DTypeLike
 
 from jaxheli.eig._complex import _abs2, _cabs, _crecip, _cscale, _sort, _sort_order
 from jaxheli.eig._hessenberg import (
@@ -239,9 +240,18 @@ def _closed_derivative_parts(A, dA, lam):
     return raw, cos, radius, scale
 
 
-def default_regularization(dtype=jnp.float64) -> float:
-    """The default ``eps`` of :func:`roots`: ``finfo(dtype).eps ** 0.625`` (1.6e-10 in float64,
-    4.8e-5 in float32)."""
+def default_regularization(dtype: DTypeLike = jnp.float64) -> float:
+    """The default ``eps`` of :func:`roots`: ``finfo(dtype).eps ** 0.625``.
+
+    Args:
+        dtype: a floating dtype.
+
+    Returns:
+        The threshold on the relative validity radius: 1.6e-10 in float64, 4.8e-5 in float32.
+
+    Raises:
+        ValueError: ``dtype`` is not a floating dtype (from ``jnp.finfo``).
+    """
     return float(jnp.finfo(dtype).eps ** 0.625)
 
 
