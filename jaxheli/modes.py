@@ -29,6 +29,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "HOVER_SPEED",
@@ -55,10 +56,23 @@ MIN_REFERENCE_SPEED = 10.0
 # ---------------------------------------------------------------------------------------------
 
 
-def assignment(cost) -> tuple[np.ndarray, np.ndarray]:
-    """Minimum-cost assignment for a square or wide cost matrix (``n <= m``): ``(rows,
-    cols)`` as ``scipy.optimize.linear_sum_assignment`` returns them (rows ``0..n-1`` in
-    order). Hungarian algorithm with potentials and shortest augmenting paths, O(n^2 m)."""
+def assignment(cost: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-cost assignment for a square or wide cost matrix (``n <= m``).
+
+    Hungarian algorithm with potentials and shortest augmenting paths, O(n^2 m). A tall
+    matrix (``n > m``) is solved transposed.
+
+    Args:
+        cost: real cost matrix, shape ``(n, m)``.
+
+    Returns:
+        ``(rows, cols)`` as ``scipy.optimize.linear_sum_assignment`` returns them: integer
+        arrays of length ``min(n, m)``, ``rows`` ascending (``0..n-1`` for ``n <= m``), row
+        ``rows[k]`` assigned to column ``cols[k]``.
+
+    Raises:
+        ValueError: the cost matrix has a non-finite entry.
+    """
     C = np.asarray(cost, dtype=float)
     transposed = C.shape[0] > C.shape[1]
     if transposed:
@@ -110,15 +124,28 @@ def assignment(cost) -> tuple[np.ndarray, np.ndarray]:
     return rows[order], cols[order]
 
 
-def track_modes(roots_sweep, *, extrapolate: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def track_modes(
+    roots_sweep: ArrayLike, *, extrapolate: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """Reorder the roots of a sweep so that each column follows one mode.
 
-    ``roots_sweep``: ``(m, n)`` complex, the ``n`` roots at each of ``m`` sweep points, each
-    row in any order. Returns ``(tracked, index)`` with ``tracked[k, j] = roots_sweep[k,
-    index[k, j]]``; row 0 keeps its order. Each step solves a minimum-cost assignment between
-    the new roots and the prediction ``2 lambda_k - lambda_(k-1)`` of every track (plain
-    ``lambda_k`` with ``extrapolate=False``, and at the second point), so tracks keep their
-    direction through crossings; the cost is the squared distance.
+    Each step solves a minimum-cost assignment between the new roots and the prediction
+    ``2 lambda_k - lambda_(k-1)`` of every track (plain ``lambda_k`` with
+    ``extrapolate=False``, and at the second point), so tracks keep their direction through
+    crossings; the cost is the squared distance.
+
+    Args:
+        roots_sweep: ``(m, n)`` complex, the ``n`` roots at each of ``m`` sweep points, each
+            row in any order.
+        extrapolate: predict each track linearly from its last two points (else from the
+            last one).
+
+    Returns:
+        ``(tracked, index)``, both ``(m, n)``, with ``tracked[k, j] = roots_sweep[k,
+        index[k, j]]``; row 0 keeps its order.
+
+    Raises:
+        ValueError: ``roots_sweep`` is not two-dimensional.
     """
     lam = np.asarray(roots_sweep)
     if lam.ndim != 2:
@@ -145,15 +172,31 @@ def track_modes(roots_sweep, *, extrapolate: bool = True) -> tuple[np.ndarray, n
 
 
 def state_content(
-    lam, vectors, state_names: Sequence[str], speed: float, scales=None
+    lam: ArrayLike,
+    vectors: ArrayLike,
+    state_names: Sequence[str],
+    speed: float,
+    scales: ArrayLike | None = None,
 ) -> np.ndarray:
-    """Share of each state in each eigenvector, ``(n_roots, n_states)``, rows summing to 1.
+    """Share of each state in each eigenvector.
 
     Each component is made comparable first: velocities (``u, w, v``) divided by the
     reference speed ``max(|speed|, 10 m/s)``; rates (``q, p, r``) divided by ``max(|lambda|,
     1e-3)``, which turns them into the attitude they integrate to; attitudes (``theta, phi,
-    psi``) as they are. ``scales`` (one factor per state, multiplying the component) replaces
-    these. Content is the squared magnitude, normalised."""
+    psi``) as they are. Content is the squared magnitude, normalised.
+
+    Args:
+        lam: the roots, complex, shape ``(n_roots,)`` (1/s).
+        vectors: the eigenvectors as columns, ``(n_states, n_roots)`` (as ``np.linalg.eig``
+            returns them).
+        state_names: the name of each state, in the order of the rows of ``vectors``.
+        speed: flight speed (m/s), for the reference speed.
+        scales: one factor per state (or per root and state), multiplying the component;
+            replaces the scaling above.
+
+    Returns:
+        ``(n_roots, n_states)``, rows summing to 1 (a zero vector gives a zero row).
+    """
     lam = np.asarray(lam)
     V = np.asarray(vectors)
     names = list(state_names)
@@ -179,20 +222,33 @@ def _group(content, names, group):
 
 
 def mode_names(
-    A,
+    A: ArrayLike,
     state_names: Sequence[str] = LONGITUDINAL,
     *,
     speed: float,
     hover_speed: float = HOVER_SPEED,
-    scales=None,
+    scales: ArrayLike | None = None,
 ) -> list[str]:
-    """Names of the modes of the state matrix ``A``, aligned with :func:`jaxheli.roots`
-    (``A``) (real part descending, then imaginary part descending); both members of a
-    conjugate pair get the same name. See the module docstring for the names and rules.
+    """Names of the modes of the state matrix ``A``.
 
-    ``state_names`` say which state is which (the longitudinal ``(u, w, q, theta)`` by
-    default; lateral ``(v, p, r, phi[, psi])``; or both, in any order, for a coupled model).
-    ``speed`` (m/s) sets the reference velocity and chooses hover names below ``hover_speed``.
+    The names are aligned with :func:`jaxheli.roots` (``A``) (real part descending, then
+    imaginary part descending); both members of a conjugate pair get the same name. See the
+    module docstring for the names and rules.
+
+    Args:
+        A: real state matrix, ``(n, n)`` (1/s).
+        state_names: which state is which: the longitudinal ``(u, w, q, theta)`` by default;
+            lateral ``(v, p, r, phi[, psi])``; or both, in any order, for a coupled model.
+        speed: flight speed (m/s): sets the reference velocity and chooses hover names below
+            ``hover_speed``.
+        hover_speed: speed (m/s) below which the hover names apply.
+        scales: state scaling of :func:`state_content`, replacing its default.
+
+    Returns:
+        One name a root, ``n`` in all.
+
+    Raises:
+        ValueError: ``A`` is not square with one row per state name.
     """
     A = np.asarray(A, dtype=float)
     names = list(state_names)

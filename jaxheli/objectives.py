@@ -28,6 +28,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 from jax import lax
+from jax.typing import ArrayLike
 
 from jaxheli._numerics import smooth_abs
 from jaxheli.eig import characteristic_polynomial, damping_ratio, natural_frequency
@@ -57,46 +58,107 @@ __all__ = [
 
 
 def soft_hinge(x: jax.Array, temperature: float) -> jax.Array:
-    """``t softplus(x / t)``: a smooth ``max(x, 0)``, above it by at most ``t log 2``."""
+    """``t softplus(x / t)``: a smooth ``max(x, 0)``, above it by at most ``t log 2``.
+
+    Args:
+        x: the values, any shape.
+        temperature: ``t`` (> 0), in the units of ``x``.
+
+    Returns:
+        ``x``'s shape.
+    """
     return temperature * jax.nn.softplus(x / temperature)
 
 
 def smooth_max(x: jax.Array, temperature: float, axis: int = -1) -> jax.Array:
-    """``t log sum exp(x / t)`` along ``axis``: ``max(x) <= smooth_max <= max(x) + t log n``."""
+    """``t log sum exp(x / t)`` along ``axis``: ``max(x) <= smooth_max <= max(x) + t log n``.
+
+    Args:
+        x: the values, real.
+        temperature: ``t`` (> 0), in the units of ``x``.
+        axis: the axis reduced.
+
+    Returns:
+        ``x``'s shape without ``axis``.
+    """
     return temperature * jax.nn.logsumexp(x / temperature, axis=axis)
 
 
 def smooth_spectral_abscissa(
     lam: jax.Array, temperature: float = 0.05, axis: int = -1
 ) -> jax.Array:
-    """Smooth spectral abscissa ``t log sum_i exp(Re(lambda_i) / t)`` (1/s).
+    """Smooth spectral abscissa ``t log sum_i exp(Re(lambda_i) / t)``.
 
     An upper bound on ``max Re(lambda)``, tight to within ``t log n``; its gradient is a
     softmax-weighted mean of the roots' real-part gradients, so it is shared between roots
     that coincide and stays bounded through a pair splitting.
+
+    Args:
+        lam: roots, complex (1/s).
+        temperature: ``t`` (1/s).
+        axis: the axis of the roots of one matrix.
+
+    Returns:
+        The smooth abscissa (1/s), ``lam``'s shape without ``axis``.
     """
     return smooth_max(jnp.real(lam), temperature, axis=axis)
 
 
 def real_part_margin(lam: jax.Array, sigma_min: float) -> jax.Array:
-    """``-sigma_min - Re(lambda)`` (1/s): positive where ``Re(lambda) < -sigma_min``."""
+    """Real-part margin ``-sigma_min - Re(lambda)``: positive where ``Re(lambda) < -sigma_min``.
+
+    Args:
+        lam: roots, complex (1/s), any shape.
+        sigma_min: the required decay rate (1/s).
+
+    Returns:
+        The margin (1/s), ``lam``'s shape.
+    """
     return -sigma_min - jnp.real(lam)
 
 
 def damping_margin(lam: jax.Array, zeta_min: float) -> jax.Array:
-    """``zeta - zeta_min`` (``zeta`` as :func:`jaxheli.damping_ratio`: -1 for an unstable real
-    root, 0 at ``lambda = 0``)."""
+    """Damping margin ``zeta - zeta_min``.
+
+    Args:
+        lam: roots, complex, any shape.
+        zeta_min: the required damping ratio.
+
+    Returns:
+        The margin (dimensionless), ``lam``'s shape; ``zeta`` as :func:`jaxheli.damping_ratio`
+        (-1 for an unstable real root, 0 at ``lambda = 0``).
+    """
     return damping_ratio(lam) - zeta_min
 
 
 def sector_margin(lam: jax.Array, zeta_min: float) -> jax.Array:
-    """``-Re(lambda) - zeta_min |lambda| = |lambda| (zeta - zeta_min)`` (1/s): the damping cone
-    as a margin in frequency units, smooth except at 0 and with a bounded gradient."""
+    """Damping cone as a margin in frequency units: ``-Re(lambda) - zeta_min |lambda|``.
+
+    Equal to ``|lambda| (zeta - zeta_min)``; smooth except at 0 and with a bounded gradient.
+
+    Args:
+        lam: roots, complex (1/s), any shape.
+        zeta_min: the required damping ratio.
+
+    Returns:
+        The margin (1/s), ``lam``'s shape: positive inside the cone.
+    """
     return -jnp.real(lam) - zeta_min * natural_frequency(lam)
 
 
-def frequency_margins(lam: jax.Array, omega_min: float, omega_max: float):
-    """``(|lambda| - omega_min, omega_max - |lambda|)`` (rad/s)."""
+def frequency_margins(
+    lam: jax.Array, omega_min: float, omega_max: float
+) -> tuple[jax.Array, jax.Array]:
+    """Natural-frequency margins ``(|lambda| - omega_min, omega_max - |lambda|)``.
+
+    Args:
+        lam: roots, complex (1/s), any shape.
+        omega_min: lower bound on the natural frequency (rad/s).
+        omega_max: upper bound on the natural frequency (rad/s).
+
+    Returns:
+        The two margins (rad/s), each ``lam``'s shape, positive inside the band.
+    """
     wn = natural_frequency(lam)
     return wn - omega_min, omega_max - wn
 
@@ -109,25 +171,59 @@ def _penalty(margin, temperature, weights, axis=-1):
 
 
 def real_part_penalty(
-    lam: jax.Array, sigma_min: float = 0.0, temperature: float = 0.02, weights=None
+    lam: jax.Array,
+    sigma_min: float = 0.0,
+    temperature: float = 0.02,
+    weights: ArrayLike | None = None,
 ) -> jax.Array:
-    """``sum_i w_i soft_hinge(Re(lambda_i) + sigma_min)``: pushes every root left of
-    ``-sigma_min``. ``weights`` (broadcast to ``lam``) can restrict it to some modes."""
+    """``sum_i w_i soft_hinge(Re(lambda_i) + sigma_min)``: pushes every root left of ``-sigma_min``.
+
+    Args:
+        lam: roots, complex (1/s), shape ``(..., n)``: the last axis holds the roots of one matrix.
+        sigma_min: the required decay rate (1/s).
+        temperature: the hinge's ``t`` (1/s).
+        weights: a weight per root (broadcast to ``lam``), to restrict it to some modes;
+            ``None`` for 1.
+
+    Returns:
+        The penalty (1/s), ``lam``'s shape without the last axis.
+    """
     return _penalty(real_part_margin(lam, sigma_min), temperature, weights)
 
 
 def damping_penalty(
-    lam: jax.Array, zeta_min: float, temperature: float = 0.02, weights=None
+    lam: jax.Array, zeta_min: float, temperature: float = 0.02, weights: ArrayLike | None = None
 ) -> jax.Array:
-    """``sum_i w_i soft_hinge(zeta_min - zeta_i)`` (dimensionless temperature). Real stable
-    roots have zeta = 1; a root at exactly 0 has zeta = 0 (and zero gradient)."""
+    """``sum_i w_i soft_hinge(zeta_min - zeta_i)``.
+
+    Real stable roots have zeta = 1; a root at exactly 0 has zeta = 0 (and zero gradient).
+
+    Args:
+        lam: roots, complex (1/s), shape ``(..., n)``: the last axis holds the roots of one matrix.
+        zeta_min: the required damping ratio.
+        temperature: the hinge's ``t`` (dimensionless).
+        weights: a weight per root (broadcast to ``lam``); ``None`` for 1.
+
+    Returns:
+        The penalty (dimensionless), ``lam``'s shape without the last axis.
+    """
     return _penalty(damping_margin(lam, zeta_min), temperature, weights)
 
 
 def sector_penalty(
-    lam: jax.Array, zeta_min: float, temperature: float = 0.02, weights=None
+    lam: jax.Array, zeta_min: float, temperature: float = 0.02, weights: ArrayLike | None = None
 ) -> jax.Array:
-    """``sum_i w_i soft_hinge(-sector_margin)``: the damping requirement in frequency units."""
+    """``sum_i w_i soft_hinge(-sector_margin)``: the damping requirement in frequency units.
+
+    Args:
+        lam: roots, complex (1/s), shape ``(..., n)``: the last axis holds the roots of one matrix.
+        zeta_min: the required damping ratio.
+        temperature: the hinge's ``t`` (1/s).
+        weights: a weight per root (broadcast to ``lam``); ``None`` for 1.
+
+    Returns:
+        The penalty (1/s), ``lam``'s shape without the last axis.
+    """
     return _penalty(sector_margin(lam, zeta_min), temperature, weights)
 
 
@@ -136,10 +232,20 @@ def frequency_penalty(
     omega_min: float | None = None,
     omega_max: float | None = None,
     temperature: float = 0.02,
-    weights=None,
+    weights: ArrayLike | None = None,
 ) -> jax.Array:
-    """``sum_i w_i [soft_hinge(omega_min - |lambda_i|) + soft_hinge(|lambda_i| - omega_max)]``
-    (a bound left ``None`` is off)."""
+    """``sum_i w_i [soft_hinge(omega_min - |lambda_i|) + soft_hinge(|lambda_i| - omega_max)]``.
+
+    Args:
+        lam: roots, complex (1/s), shape ``(..., n)``: the last axis holds the roots of one matrix.
+        omega_min: lower bound on the natural frequency (rad/s); ``None``: off.
+        omega_max: upper bound on the natural frequency (rad/s); ``None``: off.
+        temperature: the hinges' ``t`` (rad/s).
+        weights: a weight per root (broadcast to ``lam``); ``None`` for 1.
+
+    Returns:
+        The penalty (rad/s), ``lam``'s shape without the last axis.
+    """
     wn = natural_frequency(lam)
     total = jnp.zeros_like(jnp.sum(wn, axis=-1))
     if omega_min is not None:
@@ -158,14 +264,27 @@ def region_penalty(
     omega_max: float | None = None,
     temperature: float = 0.02,
     zeta_temperature: float | None = None,
-    weights=None,
+    weights: ArrayLike | None = None,
 ) -> jax.Array:
-    """The sum of the penalties for the target region ``Re(lambda) <= -sigma_min``,
-    ``zeta >= zeta_min``, ``omega_min <= |lambda| <= omega_max`` (terms left ``None`` are off).
+    """The sum of the penalties for a target region of the roots.
 
-    ``temperature`` (1/s) smooths the real-part and frequency hinges, ``zeta_temperature``
-    (dimensionless, default ``temperature``) the damping one. Zero (to within ``t log 2`` per
+    The region is ``Re(lambda) <= -sigma_min``, ``zeta >= zeta_min``, ``omega_min <=
+    |lambda| <= omega_max`` (terms left ``None`` are off). Zero (to within ``t log 2`` per
     root and term) inside the region, growing linearly outside it.
+
+    Args:
+        lam: roots, complex (1/s), shape ``(..., n)``: the last axis holds the roots of one matrix.
+        sigma_min: the required decay rate (1/s).
+        zeta_min: the required damping ratio.
+        omega_min: lower bound on the natural frequency (rad/s).
+        omega_max: upper bound on the natural frequency (rad/s).
+        temperature: smooths the real-part and frequency hinges (1/s).
+        zeta_temperature: smooths the damping hinge (dimensionless); ``None`` for
+            ``temperature``.
+        weights: a weight per root (broadcast to ``lam``); ``None`` for 1.
+
+    Returns:
+        The penalty, ``lam``'s shape without the last axis (0 with every term off).
     """
     total = 0.0 * jnp.sum(jnp.real(lam), axis=-1)
     if sigma_min is not None:
@@ -183,9 +302,16 @@ def region_penalty(
 # ---------------------------------------------------------------------------------------------
 
 
-def poly_from_roots(roots: jax.Array) -> jax.Array:
-    """Monic polynomial with the given roots, highest power first (real part only when the
-    root set is conjugate-symmetric; complex otherwise). Batched over leading axes."""
+def poly_from_roots(roots: ArrayLike) -> jax.Array:
+    """Monic polynomial with the given roots. Batched over leading axes.
+
+    Args:
+        roots: the roots, shape ``(..., n)``.
+
+    Returns:
+        The ``n + 1`` coefficients, highest power first, complex (at least complex64); their
+        imaginary parts vanish (to rounding) when the root set is conjugate-symmetric.
+    """
     roots = jnp.asarray(roots)
     n = roots.shape[-1]
     dt = jnp.result_type(roots.dtype, jnp.complex64)
@@ -203,13 +329,24 @@ def _scaled_coefficient_distance(c, target, scale):
     return jnp.sum(jnp.real(d) ** 2 + jnp.imag(d) ** 2, axis=-1)
 
 
-def coefficient_distance(A: jax.Array, target_roots: jax.Array, scale: float | None = None):
-    """``sum_k |(c_k(A) - c_k*) / scale^k|^2``: the characteristic polynomial of ``A``
-    (:func:`jaxheli.characteristic_polynomial`, exact gradients at multiple and defective
-    roots) against the monic polynomial of ``target_roots`` (a conjugate-symmetric set of
-    ``n`` roots), in units of the frequency ``scale`` (default: the target's largest
-    ``|root|``; so that every coefficient counts). Zero iff the two root sets coincide; needs
-    no pairing of roots, so it is smooth where roots cross, merge or split.
+def coefficient_distance(
+    A: ArrayLike, target_roots: ArrayLike, scale: float | None = None
+) -> jax.Array:
+    """``sum_k |(c_k(A) - c_k*) / scale^k|^2``: how far the roots of ``A`` are from a target set.
+
+    The characteristic polynomial of ``A`` (:func:`jaxheli.characteristic_polynomial`, exact
+    gradients at multiple and defective roots) against the monic polynomial of
+    ``target_roots``, in units of a frequency ``scale`` so that every coefficient counts.
+    Zero iff the two root sets coincide; needs no pairing of roots, so it is smooth where
+    roots cross, merge or split.
+
+    Args:
+        A: real state matrix, ``(..., n, n)`` (1/s).
+        target_roots: a conjugate-symmetric set of ``n`` roots (1/s).
+        scale: the frequency scale (1/s); ``None``: the target's largest ``|root|``.
+
+    Returns:
+        The distance (dimensionless), ``A``'s batch shape.
     """
     target = jnp.real(poly_from_roots(target_roots))
     if scale is None:
@@ -217,9 +354,20 @@ def coefficient_distance(A: jax.Array, target_roots: jax.Array, scale: float | N
     return _scaled_coefficient_distance(characteristic_polynomial(A), target, scale)
 
 
-def root_set_distance(lam: jax.Array, target_roots: jax.Array, scale: float | None = None):
-    """The coefficient distance of :func:`coefficient_distance` from a set of roots ``lam``
-    (any order) instead of a matrix: symmetric in ``lam``, zero iff the sets coincide."""
+def root_set_distance(
+    lam: ArrayLike, target_roots: ArrayLike, scale: float | None = None
+) -> jax.Array:
+    """The coefficient distance of :func:`coefficient_distance` from a set of roots instead of a
+    matrix: symmetric in ``lam``, zero iff the sets coincide.
+
+    Args:
+        lam: roots, complex (1/s), shape ``(..., n)``, in any order.
+        target_roots: ``n`` target roots (1/s).
+        scale: the frequency scale (1/s); ``None``: the target's largest ``|root|``.
+
+    Returns:
+        The distance (dimensionless), ``lam``'s shape without the last axis.
+    """
     target = poly_from_roots(target_roots)
     if scale is None:
         scale = jnp.maximum(jnp.max(jnp.abs(target_roots)), 1e-12)
@@ -231,11 +379,21 @@ def root_set_distance(lam: jax.Array, target_roots: jax.Array, scale: float | No
 # ---------------------------------------------------------------------------------------------
 
 
-def shift_polynomial(coeffs: jax.Array, sigma) -> jax.Array:
-    """Coefficients (highest power first) of ``q(s) = p(s - sigma)``: the roots of ``q`` are
-    those of ``p`` moved right by ``sigma``, so ``q`` is Hurwitz iff every root of ``p`` has
-    ``Re(lambda) < -sigma``. Repeated synthetic division (Taylor shift), differentiable in
-    both arguments; batched over leading axes of ``coeffs``."""
+def shift_polynomial(coeffs: ArrayLike, sigma: ArrayLike) -> jax.Array:
+    """Coefficients of ``q(s) = p(s - sigma)``.
+
+    The roots of ``q`` are those of ``p`` moved right by ``sigma``, so ``q`` is Hurwitz iff
+    every root of ``p`` has ``Re(lambda) < -sigma``. Repeated synthetic division (Taylor
+    shift), differentiable in both arguments.
+
+    Args:
+        coeffs: coefficients of ``p``, shape ``(..., n + 1)``, highest power first; batched
+            over leading axes.
+        sigma: the shift (1/s), a scalar.
+
+    Returns:
+        The coefficients of ``q``, ``coeffs``' shape, highest power first.
+    """
     c = jnp.asarray(coeffs)
     n = c.shape[-1] - 1
     sigma = jnp.asarray(sigma, dtype=c.dtype)
@@ -247,12 +405,20 @@ def shift_polynomial(coeffs: jax.Array, sigma) -> jax.Array:
     return jnp.stack(rows, axis=-1)
 
 
-def hurwitz_determinants(coeffs: jax.Array) -> jax.Array:
-    """The leading principal minors ``Delta_1 .. Delta_n`` of the Hurwitz matrix of ``p``
-    (highest power first, ``c_0 > 0``): all positive iff ``p`` is Hurwitz (every root in the
-    open left half-plane). Polynomials in the coefficients, so smooth everywhere (orders 1-3
-    written out, larger ones by ``jnp.linalg.det``, whose derivative JAX computes by cofactors,
-    finite at singular minors)."""
+def hurwitz_determinants(coeffs: ArrayLike) -> jax.Array:
+    """The leading principal minors ``Delta_1 .. Delta_n`` of the Hurwitz matrix of ``p``.
+
+    All positive iff ``p`` is Hurwitz (every root in the open left half-plane). Polynomials in
+    the coefficients, so smooth everywhere (orders 1-3 written out, larger ones by
+    ``jnp.linalg.det``, whose derivative JAX computes by cofactors, finite at singular minors).
+
+    Args:
+        coeffs: coefficients of ``p``, shape ``(..., n + 1)``, highest power first,
+            ``c_0 > 0``.
+
+    Returns:
+        ``(..., n)``: ``Delta_1 .. Delta_n``.
+    """
     c = jnp.asarray(coeffs)
     n = c.shape[-1] - 1
     # Hurwitz matrix H_ij = c_(2j - i) (1-based), zero outside 0..n.
@@ -296,15 +462,26 @@ def _scaled(coeffs, sigma, scale):
     return q / scale[..., None] ** jnp.arange(n + 1)
 
 
-def routh_hurwitz_margins(coeffs: jax.Array, sigma=0.0, scale: float | None = None):
-    """First column ``r_1 .. r_n`` of the Routh array of ``q(s) = p(s - sigma)``, in units of
-    ``scale^k`` (``r_k`` scales as a frequency to the power ``k``; default scale: the geometric
-    mean of the root magnitudes of ``q``, see ``_scaled``; not differentiated).
+def routh_hurwitz_margins(
+    coeffs: ArrayLike, sigma: ArrayLike = 0.0, scale: float | None = None
+) -> jax.Array:
+    """First column ``r_1 .. r_n`` of the Routh array of ``q(s) = p(s - sigma)``.
 
     All positive iff every root of ``p`` has ``Re(lambda) < -sigma``; ``r_k =
     Delta_k / Delta_(k-1)`` (:func:`hurwitz_determinants`). Rational in the coefficients:
     where an entry vanishes the next one is not defined (here: 0); optimise
     :func:`hurwitz_penalty` instead.
+
+    Args:
+        coeffs: coefficients of ``p``, shape ``(..., n + 1)``, highest power first (made
+            monic here).
+        sigma: the shift (1/s).
+        scale: the frequency unit: ``r_k`` is in units of ``scale^k`` (it scales as a
+            frequency to the power ``k``). ``None``: the geometric mean of the root magnitudes
+            of ``q`` (see ``_scaled``), not differentiated.
+
+    Returns:
+        ``(..., n)``: ``r_1 .. r_n``, dimensionless.
     """
     d = hurwitz_determinants(_scaled(coeffs, sigma, scale))
     prev = jnp.concatenate([jnp.ones_like(d[..., :1]), d[..., :-1]], axis=-1)
@@ -313,14 +490,27 @@ def routh_hurwitz_margins(coeffs: jax.Array, sigma=0.0, scale: float | None = No
 
 
 def hurwitz_penalty(
-    coeffs: jax.Array, sigma=0.0, temperature: float = 1e-2, scale: float | None = None
+    coeffs: ArrayLike,
+    sigma: ArrayLike = 0.0,
+    temperature: float = 1e-2,
+    scale: float | None = None,
 ) -> jax.Array:
-    """``sum_k soft_hinge(-Delta_k(q), t)`` for ``q(s) = p(s - sigma)`` in units of the frequency
-    ``scale`` (as :func:`routh_hurwitz_margins`): a smooth, root-free penalty (polynomial in
-    the coefficients), small iff every root has ``Re(lambda) < -sigma`` with some margin.
+    """``sum_k soft_hinge(-Delta_k(q), t)`` for ``q(s) = p(s - sigma)``: a root-free penalty.
 
-    With the default scale the determinants of a comfortably stable polynomial are of order
-    one or more; ``temperature`` (default 1e-2) sets how close to the boundary the penalty
-    starts. The margins themselves are :func:`routh_hurwitz_margins`."""
+    Smooth (polynomial in the coefficients), small iff every root has ``Re(lambda) < -sigma``
+    with some margin. With the default scale the determinants of a comfortably stable
+    polynomial are of order one or more. The margins themselves are
+    :func:`routh_hurwitz_margins`.
+
+    Args:
+        coeffs: coefficients of ``p``, shape ``(..., n + 1)``, highest power first.
+        sigma: the shift (1/s).
+        temperature: sets how close to the boundary the penalty starts (dimensionless, as the
+            scaled determinants).
+        scale: the frequency unit of the coefficients, as :func:`routh_hurwitz_margins`.
+
+    Returns:
+        The penalty (dimensionless), ``coeffs``' shape without the last axis.
+    """
     d = hurwitz_determinants(_scaled(coeffs, sigma, scale))
     return jnp.sum(soft_hinge(-d, temperature), axis=-1)

@@ -71,6 +71,13 @@ def _methods(cls: type) -> Iterator[tuple[str, Callable, bool]]:
             yield name, value, False
 
 
+def _defined_in(obj: object, module_name: str) -> bool:
+    """Whether ``obj`` comes from ``module_name`` itself or one of its private submodules: a
+    name re-exported from elsewhere is checked where it is defined."""
+    home = getattr(inspect.unwrap(obj), "__module__", None) or ""
+    return home == module_name or home.startswith(module_name + "._")
+
+
 def problems(module_name: str) -> list[str]:
     """Every way the public functions and methods of ``module_name`` miss the rule."""
     module = importlib.import_module(module_name)
@@ -78,6 +85,8 @@ def problems(module_name: str) -> list[str]:
     for name in getattr(module, "__all__", ()):
         obj = getattr(module, name)
         label = f"{module_name}.{name}"
+        if not _defined_in(obj, module_name):
+            continue
         if inspect.isclass(obj):
             if not (inspect.getdoc(obj) or "").strip():
                 out.append(f"{label}: no docstring")
