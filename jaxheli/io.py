@@ -28,7 +28,20 @@ __all__ = [
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
+    """Write ``data`` to ``path`` via a temporary file in the same folder and ``os.replace``.
+
+    A reader sees the old complete file or the new one, never a torn one; the new file gets
+    the permissions of an ordinary new file (``0o666`` less the umask). Missing parent folders
+    are created.
+
+    Args:
+        path: the target file.
+        data: the whole new content.
+
+    Raises:
+        OSError: the folder or the file cannot be written (the temporary file is removed and
+            the old file left as it was).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -56,14 +69,30 @@ def _write_all(fh, data: bytes) -> None:
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Text version of :func:`atomic_write_bytes` (UTF-8)."""
+    """Text version of :func:`atomic_write_bytes` (UTF-8).
+
+    Args:
+        path: the target file.
+        text: the whole new content.
+
+    Raises:
+        OSError: as :func:`atomic_write_bytes`.
+    """
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def to_jsonable(obj: Any) -> Any:
-    """``obj`` as plain JSON values: mappings (keys as strings), sequences and NumPy arrays as
-    lists, NumPy scalars as Python numbers, non-finite floats as ``None`` (JSON has no NaN or
-    infinity), anything else as its ``str``."""
+    """``obj`` as plain JSON values.
+
+    Args:
+        obj: mappings, sequences, NumPy arrays and scalars, Python numbers and strings, nested
+            in any way.
+
+    Returns:
+        Mappings as dicts (keys as strings), sequences and NumPy arrays as lists, NumPy
+        scalars as Python numbers, non-finite floats as ``None`` (JSON has no NaN or infinity),
+        anything else as its ``str``.
+    """
     if isinstance(obj, Mapping):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):

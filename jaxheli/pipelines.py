@@ -3,6 +3,8 @@ the roots of the longitudinal and lateral models with what a locus or a map need
 
 from __future__ import annotations
 
+import jax
+
 from jaxheli.model._flight import Flight
 from jaxheli.model._helicopter import Helicopter
 from jaxheli.validity import trim_converged
@@ -30,10 +32,21 @@ def _roots_and_nondimensional(m) -> dict:
     return {"roots": lam, "roots_hat": lam * m.t_hat}
 
 
-def longitudinal_roots(heli: Helicopter, flight: Flight) -> dict:
-    """Roots of the longitudinal model: ``roots`` (of ``A``, 1/s), ``roots_hat`` (of Bramwell's
-    ``A_hat``, per unit of ``tau = t/t_hat``), ``t_hat`` (s), ``A`` (4x4, states u, w, q,
-    theta), ``B`` (4x2, inputs B1, theta0, per rad) and the trim's ``converged``."""
+def longitudinal_roots(heli: Helicopter, flight: Flight) -> dict[str, jax.Array]:
+    """Roots of the longitudinal model, with what a locus or a map needs.
+
+    Traceable: a ready-made function for :func:`jaxheli.sweep` and ``jit(vmap(...))``.
+
+    Args:
+        heli: the helicopter.
+        flight: the flight condition.
+
+    Returns:
+        A dict: ``roots`` (of ``A``, complex, 1/s, in the order of :func:`jaxheli.roots`),
+        ``roots_hat`` (of Bramwell's ``A_hat``, per unit of ``tau = t/t_hat``, same order),
+        ``t_hat`` (s), ``A`` (4x4, states u, w, q, theta), ``B`` (4x2, inputs B1, theta0, per
+        rad) and ``converged`` (whether the trim converged, boolean).
+    """
     from jaxheli.linear._statespace import longitudinal
 
     m = longitudinal(heli, flight)
@@ -46,9 +59,17 @@ def longitudinal_roots(heli: Helicopter, flight: Flight) -> dict:
     }
 
 
-def lateral_roots(heli: Helicopter, flight: Flight) -> dict:
-    """Roots of the lateral model without heading (as :func:`longitudinal_roots`; ``A`` 4x4,
-    states v, p, r, phi; ``B`` 4x2, inputs A1, theta_t)."""
+def lateral_roots(heli: Helicopter, flight: Flight) -> dict[str, jax.Array]:
+    """Roots of the lateral model without heading, as :func:`longitudinal_roots`.
+
+    Args:
+        heli: the helicopter.
+        flight: the flight condition.
+
+    Returns:
+        A dict with the keys of :func:`longitudinal_roots`; ``A`` 4x4, states v, p, r, phi;
+        ``B`` 4x2, inputs A1, theta_t (per rad).
+    """
     from jaxheli.linear._statespace import lateral
 
     m = lateral(heli, flight, heading=False)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+from collections.abc import Callable
 from typing import Any
 
 import jax
@@ -46,18 +47,48 @@ def leaf(
     lt: float | None = None,
     le: float | None = None,
 ) -> Any:
-    """A float leaf of a part: its SI unit, a one-line meaning, and its allowed range."""
+    """A float leaf of a part: its SI unit, a one-line meaning, and its allowed range.
+
+    Args:
+        unit: the SI unit (``"-"`` for dimensionless), shown in messages and docs.
+        doc: one line saying what the value means.
+        default: the default value; none makes the field required.
+        gt: exclusive lower bound, in ``unit``; ``None``: none.
+        ge: inclusive lower bound.
+        lt: exclusive upper bound.
+        le: inclusive upper bound.
+
+    Returns:
+        A ``dataclasses.field`` carrying this metadata, for a class decorated with :func:`part`.
+    """
     meta = {"unit": unit, "doc": doc, "gt": gt, "ge": ge, "lt": lt, "le": le, "static": False}
     return dataclasses.field(default=default, metadata=meta)
 
 
 def static(doc: str, *, default: Any = dataclasses.MISSING, choices: tuple | None = None) -> Any:
-    """Static metadata of a part (not differentiable; a change recompiles)."""
+    """Static metadata of a part (not differentiable; a change recompiles).
+
+    Args:
+        doc: one line saying what the value means.
+        default: the default value; none makes the field required.
+        choices: the allowed values (type and value must match one); ``None``: any.
+
+    Returns:
+        A ``dataclasses.field`` carrying this metadata, for a class decorated with :func:`part`.
+    """
     meta = {"doc": doc, "static": True, "choices": choices}
     return dataclasses.field(default=default, metadata=meta)
 
 
 def range_text(meta: dict) -> str:
+    """The allowed range of a leaf with its unit: ``"> 0 and < 50 m"``, or ``"finite"``.
+
+    Args:
+        meta: a leaf's field metadata (from :func:`leaf`).
+
+    Returns:
+        The range as text, as error messages print it.
+    """
     parts = []
     for key, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
         if meta.get(key) is not None:
@@ -68,7 +99,14 @@ def range_text(meta: dict) -> str:
 
 
 def bounds_text(meta: dict) -> str:
-    """The allowed range of a leaf without its unit: ``"> 0 and < 50"``, or ``"any finite"``."""
+    """The allowed range of a leaf without its unit: ``"> 0 and < 50"``, or ``"any finite"``.
+
+    Args:
+        meta: a leaf's field metadata (from :func:`leaf`).
+
+    Returns:
+        The range as text.
+    """
     parts = [
         f"{sym} {meta[key]:g}"
         for key, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
@@ -88,9 +126,16 @@ def _default_text(f: dataclasses.Field) -> str | None:
 
 
 def field_lines(cls: type) -> list[dict]:
-    """What a user needs to know of each field of the part class ``cls``, from its metadata:
-    dicts with ``name``, ``kind`` (``"leaf"``, ``"static"`` or ``"part"``), ``unit``,
-    ``range`` (text), ``default`` (text, None where required) and ``doc``."""
+    """What a user needs to know of each field of the part class ``cls``, from its metadata.
+
+    Args:
+        cls: a class decorated with :func:`part`.
+
+    Returns:
+        One dict a field, in declaration order, with ``name``, ``kind`` (``"leaf"``,
+        ``"static"`` or ``"part"``), ``unit``, ``range`` (text), ``default`` (text, None where
+        required) and ``doc``.
+    """
     out = []
     for f in dataclasses.fields(cls):
         meta = f.metadata
@@ -113,8 +158,15 @@ def field_lines(cls: type) -> list[dict]:
 
 
 def fields_doc(cls: type) -> str:
-    """The ``Fields`` section that :func:`part` appends to a part's docstring: each field
-    with its unit, allowed range and default (or "required"), then its meaning."""
+    """The ``Fields`` section that :func:`part` appends to a part's docstring.
+
+    Args:
+        cls: a class decorated with :func:`part`.
+
+    Returns:
+        Each field with its unit, allowed range and default (or "required"), then its meaning,
+        two lines a field below a heading.
+    """
     lines = ["Fields (unit; allowed range; default):", ""]
     for item in field_lines(cls):
         default = "required" if item["default"] is None else f"default {item['default']}"
@@ -131,14 +183,36 @@ def fields_doc(cls: type) -> str:
 
 
 def is_concrete(value: Any) -> bool:
-    """True for Python numbers and NumPy / committed JAX arrays (not tracers)."""
+    """Whether ``value`` is a concrete number or array (not a tracer).
+
+    Args:
+        value: anything.
+
+    Returns:
+        True for Python numbers and NumPy / committed JAX arrays, False for tracers and
+        anything else.
+    """
     if isinstance(value, jax.core.Tracer):
         return False
     return isinstance(value, (int, float, np.ndarray, np.generic, jax.Array))
 
 
 def check_value(path: str, value: Any, meta: dict) -> None:
-    """Raise ValueError naming ``path`` when a concrete ``value`` is outside ``meta``'s range."""
+    """Check a concrete ``value`` of the leaf at ``path`` against ``meta``'s range.
+
+    A traced value (inside jit/vmap/grad) is not checked here: :mod:`jaxheli.validity` does it.
+
+    Args:
+        path: the dotted path named in the message (``rotor.radius``).
+        value: the value, a number or array in the leaf's unit.
+        meta: the leaf's field metadata (from :func:`leaf`).
+
+    Raises:
+        TypeError: ``value`` is not a real number or array (a bool, a container, a complex
+            number).
+        ValueError: ``value`` is not finite or outside the range; the message names ``path``,
+            the (first offending) value and the range.
+    """
     if isinstance(value, bool) or not is_concrete(value):
         if isinstance(value, jax.core.Tracer):
             return  # traced (inside jit/vmap/grad): checked by jaxheli.validity instead
@@ -169,11 +243,20 @@ def check_value(path: str, value: Any, meta: dict) -> None:
         raise ValueError(f"{path} = {shown:g} {unit}: out of range, must be {range_text(meta)}")
 
 
-def part(section: str):
+def part(section: str) -> Callable[[type], type]:
     """Class decorator: frozen dataclass + pytree registration + range checks.
 
-    ``section`` is the TOML table name (``rotor``, ``tailplane``...), used in error messages
-    as the first half of the dotted path (``rotor.radius``).
+    The decorated class's constructor raises ``ValueError`` (out of range, a static value not
+    among its ``choices``) or ``TypeError`` (not a real number) naming the field; rebuilds by
+    JAX skip the checks. Its docstring gets the ``Fields`` section of :func:`fields_doc`.
+
+    Args:
+        section: the TOML table name (``rotor``, ``tailplane``...), used in error messages as
+            the first half of the dotted path (``rotor.radius``).
+
+    Returns:
+        The decorator: it takes the class and returns it as a frozen, keyword-only dataclass
+        registered as a pytree (leaf fields as children, static fields as metadata).
     """
 
     def wrap(cls):
@@ -248,9 +331,18 @@ def part(section: str):
 
 
 def leaf_fields(obj: Any, prefix: str = "") -> list[tuple[str, Any, dict]]:
-    """``(dotted path, value, metadata)`` of every float leaf of a part, recursing into the
-    parts it holds (a :class:`~jaxheli.Helicopter`'s ``rotor``...), in pytree order. Leaves of
-    a part declared ``absent`` are left out: they describe nothing."""
+    """Every float leaf of a part, recursing into the parts it holds, in pytree order.
+
+    Leaves of a part declared ``absent`` are left out: they describe nothing.
+
+    Args:
+        obj: a part (a :class:`~jaxheli.Helicopter`, its ``rotor``..., a
+            :class:`~jaxheli.Flight`).
+        prefix: prepended to every path (``"flight."``).
+
+    Returns:
+        ``(dotted path, value, metadata)`` of each leaf.
+    """
     out = []
     if getattr(obj, "absent", False):
         return out
@@ -267,7 +359,14 @@ def leaf_fields(obj: Any, prefix: str = "") -> list[tuple[str, Any, dict]]:
 
 
 def key_name(k: Any) -> str:
-    """The name of one step of a pytree path (an attribute, a dict key or an index)."""
+    """The name of one step of a pytree path (an attribute, a dict key or an index).
+
+    Args:
+        k: a key of ``jax.tree_util`` (``GetAttrKey``, ``DictKey``, ``SequenceKey``...).
+
+    Returns:
+        Its name, key or index as text; ``str(k)`` for any other key.
+    """
     for attr in ("name", "key", "idx"):
         if hasattr(k, attr):
             return str(getattr(k, attr))
@@ -275,7 +374,18 @@ def key_name(k: Any) -> str:
 
 
 def replace(obj: Any, **changes: Any) -> Any:
-    """Functional update that skips validation (for traced values inside jit/grad/vmap)."""
+    """Functional update that skips validation (for traced values inside jit/grad/vmap).
+
+    Args:
+        obj: a part (a frozen dataclass).
+        **changes: new values of some of its fields, by name.
+
+    Returns:
+        A new object of ``obj``'s type with ``changes`` applied, the other fields shared.
+
+    Raises:
+        KeyError: a name in ``changes`` is not a field of ``obj``.
+    """
     new = object.__new__(type(obj))
     for f in dataclasses.fields(obj):
         object.__setattr__(new, f.name, changes.pop(f.name, getattr(obj, f.name)))

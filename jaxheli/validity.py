@@ -42,8 +42,11 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 import numpy as np
+from numpy.typing import ArrayLike
 
-from jaxheli.linear._trim import trim_tolerance
+from jaxheli.linear._trim import Trim, trim_tolerance
+from jaxheli.model._flight import Flight
+from jaxheli.model._helicopter import Helicopter
 from jaxheli.pytree import key_name, leaf_fields, range_text
 
 __all__ = [
@@ -112,9 +115,19 @@ BANDWIDTH_FRACTION = 1.0
 CT_SOLIDITY_MAX = 0.2
 
 
-def trim_converged(t) -> jax.Array:
-    """Whether a :class:`~jaxheli.Trim` converged, with the tolerance of its precision
-    (identical to ``t.converged``; traceable)."""
+def trim_converged(t: Trim) -> jax.Array:
+    """Whether a trim converged, with the tolerance of its precision.
+
+    Identical to ``t.converged``; traceable.
+
+    Args:
+        t: a :class:`~jaxheli.Trim` (or anything with its ``residual``, the scaled residual
+            norm, possibly batched).
+
+    Returns:
+        Boolean, ``t.residual``'s shape: the residual is finite and below the tolerance of its
+        dtype.
+    """
     res = jnp.asarray(t.residual)
     return jnp.isfinite(res) & (res < trim_tolerance(res.dtype))
 
@@ -154,20 +167,39 @@ def _concrete(v) -> bool:
     return not isinstance(v, jax.core.Tracer)
 
 
-def parameters_in_range(heli, flight=None) -> jax.Array:
-    """Whether every leaf of ``heli`` (and ``flight``) is inside its documented range, the
-    range its part's constructor checks (traceable: the check for values that
-    :func:`jaxheli.with_params` set without validation, inside ``jit``/``vmap``)."""
+def parameters_in_range(heli: Helicopter, flight: Flight | None = None) -> jax.Array:
+    """Whether every leaf of ``heli`` (and ``flight``) is inside its documented range.
+
+    The range is the one its part's constructor checks, plus the constraints between leaves
+    (solidity ``b c / (pi R) < 1``, ``Ixz^2 < Ixx Izz``). Traceable: the check for values
+    that :func:`jaxheli.with_params` set without validation, inside ``jit``/``vmap``.
+
+    Args:
+        heli: the helicopter.
+        flight: the flight condition; ``None`` checks the helicopter alone.
+
+    Returns:
+        A boolean scalar: True when every leaf (every element of an array leaf) is in range.
+    """
     ok = jnp.asarray(True)
     for _, _, leaf_ok in _range_checks(heli, flight):
         ok = ok & jnp.all(jnp.asarray(leaf_ok))
     return ok
 
 
-def out_of_range(heli, flight=None) -> list[str]:
-    """Lines naming each leaf of ``heli`` (and ``flight``) outside its documented range, with
-    its value (the first offending one for arrays) and the range; ``[]`` when all are in
-    range. Concrete values only (call it outside ``jit``)."""
+def out_of_range(heli: Helicopter, flight: Flight | None = None) -> list[str]:
+    """Lines naming each leaf of ``heli`` (and ``flight``) outside its documented range.
+
+    Concrete values only (call it outside ``jit``).
+
+    Args:
+        heli: the helicopter.
+        flight: the flight condition; ``None`` checks the helicopter alone.
+
+    Returns:
+        One line a leaf out of range, with its value (the first offending one for arrays),
+        unit and range; ``[]`` when all are in range.
+    """
     lines = []
     leaves = {p: (v, m) for p, v, m in _leaves(heli, flight)}
     for path, text, ok in _range_checks(heli, flight):
@@ -180,15 +212,22 @@ def out_of_range(heli, flight=None) -> list[str]:
     return lines
 
 
-def point_code(heli, flight, out: Any = None) -> jax.Array:
-    """The reason code (int32 scalar, 0 = valid) of one point; traceable (jit, vmap, grad-free).
+def point_code(heli: Helicopter, flight: Flight, out: Any = None) -> jax.Array:
+    """The reason code of one point; traceable (jit, vmap, grad-free).
 
-    ``heli``, ``flight``: the point's :class:`~jaxheli.Helicopter` and :class:`~jaxheli.Flight`
-    (scalar leaves). ``out``: what was computed there, a pytree; leaves named ``converged``
-    (last key of their path) are trim flags, a leaf named ``roots`` (complex, 1/s) is checked
-    against the flap bandwidth, one named ``thrust`` (main-rotor thrust, N) against the blade
-    loading, every floating-point leaf must be finite; the leaves of ``heli`` and ``flight``
-    must be inside their documented ranges.
+    Leaves of ``out`` named ``converged`` (last key of their path) are trim flags, a leaf
+    named ``roots`` (complex, 1/s) is checked against the flap bandwidth, one named
+    ``thrust`` (main-rotor thrust, N) against the blade loading, every floating-point leaf
+    must be finite; the leaves of ``heli`` and ``flight`` must be inside their documented
+    ranges, and the advance ratio below :data:`MU_MAX` and :data:`MU_REVERSED`.
+
+    Args:
+        heli: the point's helicopter (scalar leaves).
+        flight: the point's flight condition (scalar leaves).
+        out: what was computed there, a pytree; ``None`` checks the inputs alone.
+
+    Returns:
+        The code, an int32 scalar: the bits of the reasons found, 0 = valid.
     """
     code = jnp.zeros((), jnp.int32)
     omega_r = heli.rotor.omega * heli.rotor.radius
@@ -220,37 +259,68 @@ def point_code(heli, flight, out: Any = None) -> jax.Array:
 
 
 def reason_names(code: int) -> list[str]:
-    """The reason names set in one ``code`` (empty for a valid point)."""
+    """The reason names set in one ``code``.
+
+    Args:
+        code: a reason code (:func:`point_code`).
+
+    Returns:
+        The names (keys of ``REASONS``) in the order they are reported; empty for a valid point.
+    """
     code = int(code)
     return [name for name, bit in REASONS.items() if code & bit]
 
 
 def describe(code: int) -> str:
-    """A readable line for one ``code``: ``"valid"`` or the reasons joined by ``"; "``."""
+    """A readable line for one ``code``.
+
+    Args:
+        code: a reason code (:func:`point_code`).
+
+    Returns:
+        ``"valid"`` or the reasons, each with its one-line meaning, joined by ``"; "``.
+    """
     names = reason_names(code)
     if not names:
         return "valid"
     return "; ".join(f"{n} ({REASON_TEXT[n]})" for n in names)
 
 
-def count_reasons(codes) -> dict[str, int]:
-    """Number of points flagged with each reason (a point may have several), every reason
-    listed (zeros included)."""
+def count_reasons(codes: ArrayLike) -> dict[str, int]:
+    """Number of points flagged with each reason (a point may have several).
+
+    Args:
+        codes: reason codes, any shape; a negative code (invalid without a recorded reason)
+            counts for no reason.
+
+    Returns:
+        Every reason name (zeros included) mapped to its number of points.
+    """
     codes = np.asarray(codes).astype(np.int64)
     codes = np.where(codes > 0, codes, 0)  # negative: invalid without a recorded reason
     return {name: int(np.count_nonzero(codes & bit)) for name, bit in REASONS.items()}
 
 
 def summary(
-    codes,
+    codes: ArrayLike,
     coords: Mapping[str, np.ndarray] | None = None,
     max_examples: int = 3,
     out_of_range_lines: list[str] | None = None,
 ) -> str:
-    """Text report: how many points are invalid, per reason, and where (the first
-    ``max_examples`` points of each reason with their coordinates, ``coords`` mapping names to
-    arrays of the shape of ``codes``); ``out_of_range_lines`` (from :func:`out_of_range`)
-    name the leaves behind ``parameter_out_of_range``."""
+    """Text report: how many points are invalid, per reason, and where.
+
+    Args:
+        codes: reason codes, any shape; negative codes are counted as invalid without a
+            recorded reason.
+        coords: names mapped to arrays of the shape of ``codes``: the coordinates printed for
+            each example point; ``None`` prints its index.
+        max_examples: how many points of each reason are shown.
+        out_of_range_lines: lines from :func:`out_of_range`, naming the leaves behind
+            ``parameter_out_of_range``.
+
+    Returns:
+        The report, several lines.
+    """
     codes = np.asarray(codes).astype(np.int64)
     n = codes.size
     bad = int(np.count_nonzero(codes))
@@ -281,9 +351,17 @@ def checked(fn: Callable, *, vmap: bool = False, jit: bool = True) -> Callable:
     The returned function computes ``out = fn(heli, flight)`` and :func:`point_code` of it
     under :func:`jax.experimental.checkify.checkify` (so it works inside the compiled
     program, one check per reason) and raises, naming the reason, when any point is invalid;
-    otherwise it returns ``out``. ``vmap=True`` maps over a leading batch axis of every leaf of
-    ``heli`` and ``flight`` (build the batch with :func:`jaxheli.with_params`, which does not
-    validate). ``jit`` compiles it (once per input shapes).
+    otherwise it returns ``out``.
+
+    Args:
+        fn: a function of ``(heli, flight)`` returning a pytree of arrays.
+        vmap: map over a leading batch axis of every leaf of ``heli`` and ``flight`` (build
+            the batch with :func:`jaxheli.with_params`, which does not validate).
+        jit: compile it (once per input shapes).
+
+    Returns:
+        The checked function of ``(heli, flight)``; it raises :class:`InvalidPointError` (a
+        ``ValueError``) with the first reason found.
     """
     from jax.experimental import checkify
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from importlib import resources
+from importlib.resources.abc import Traversable
 
 from jaxheli.model._helicopter import Helicopter
 
@@ -14,7 +15,11 @@ __all__ = [
 
 
 def names() -> list[str]:
-    """Names of the built-in helicopters."""
+    """Names of the built-in helicopters.
+
+    Returns:
+        The preset names, sorted (``"bo105"``, ...), each accepted by :func:`load`.
+    """
     return sorted(
         p.name[: -len(".toml")]
         for p in resources.files(__name__).iterdir()
@@ -22,14 +27,35 @@ def names() -> list[str]:
     )
 
 
-def path(name: str):
-    """Path of the TOML file of preset ``name``."""
+def path(name: str) -> Traversable:
+    """Path of the TOML file of preset ``name``.
+
+    Args:
+        name: a preset name (see :func:`names`).
+
+    Returns:
+        The file inside the package (a ``Traversable``; a real file for an installed package,
+        use ``importlib.resources.as_file`` otherwise).
+
+    Raises:
+        ValueError: ``name`` is not a preset; the message lists the available ones.
+    """
     if name not in names():
         raise ValueError(f"unknown preset {name!r}: available are {names()}")
     return resources.files(__name__) / f"{name}.toml"
 
 
 def load(name: str) -> Helicopter:
-    """Load preset ``name`` (see :func:`names`)."""
+    """Load preset ``name`` (see :func:`names`).
+
+    Args:
+        name: a preset name.
+
+    Returns:
+        The helicopter described by the preset's TOML file.
+
+    Raises:
+        ValueError: ``name`` is not a preset.
+    """
     with resources.as_file(path(name)) as p:
         return Helicopter.from_toml(p)
