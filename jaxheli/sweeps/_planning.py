@@ -39,10 +39,21 @@ def _nbytes_per_point(tree) -> int:
 
 
 def chunk_bytes_per_point(in_bytes: int, out_bytes: int, temp_bytes: int, n_params: int = 1) -> int:
-    """Bytes one point of a chunk needs while in flight: device inputs, outputs and XLA
-    temporaries of :data:`PIPELINE_DEPTH` chunks (the next chunk is dispatched before the last
-    is copied back), the host copy of its inputs, and the host's transient index and
-    per-parameter arrays (8 bytes each: 2 + 3 per swept parameter)."""
+    """Bytes one point of a chunk needs while in flight.
+
+    Device inputs, outputs and XLA temporaries of :data:`PIPELINE_DEPTH` chunks (the next
+    chunk is dispatched before the last is copied back), the host copy of its inputs, and the
+    host's transient index and per-parameter arrays (8 bytes each: 2 + 3 per swept parameter).
+
+    Args:
+        in_bytes: the inputs of one point (bytes).
+        out_bytes: the outputs of one point (bytes).
+        temp_bytes: the XLA temporaries of one point (bytes).
+        n_params: the number of swept parameters.
+
+    Returns:
+        The bytes per point.
+    """
     device = PIPELINE_DEPTH * (temp_bytes + in_bytes + out_bytes)
     return int(device + in_bytes + 8 * (2 + 3 * n_params))
 
@@ -54,10 +65,25 @@ def choose_chunk_size(
     n_devices: int = 1,
     max_per_device: int | None = None,
 ) -> int:
-    """The chunk size for ``n_points`` points of ``per_point_bytes`` each within
-    ``budget_bytes``: ``n_devices`` times a power of two, at most the budget allows, at most
-    what ``n_points`` needs (but at least :data:`MIN_CHUNK` when the budget allows), at most
-    ``max_per_device`` per device (:data:`CPU_MAX_CHUNK` on CPUs) when given."""
+    """The chunk size for ``n_points`` points of ``per_point_bytes`` each within ``budget_bytes``.
+
+    ``n_devices`` times a power of two, at most the budget allows, at most what ``n_points``
+    needs (but at least :data:`MIN_CHUNK` when the budget allows), at most
+    ``max_per_device`` per device when given.
+
+    Args:
+        n_points: the number of points of the sweep.
+        per_point_bytes: what one point needs in flight (:func:`chunk_bytes_per_point`).
+        budget_bytes: the memory budget for the chunks (bytes).
+        n_devices: the devices the batch axis is split over.
+        max_per_device: a cap per device (:data:`CPU_MAX_CHUNK` on CPUs); ``None``: none.
+
+    Returns:
+        The chunk size (points), a multiple of ``n_devices``.
+
+    Raises:
+        ValueError: the budget does not hold one point on each device.
+    """
     per_dev_fit = budget_bytes // max(per_point_bytes * n_devices, 1)
     if per_dev_fit < 1:
         raise ValueError(

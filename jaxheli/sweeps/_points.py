@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from jaxheli.model._flight import Flight
 from jaxheli.model._helicopter import PART_TYPES, Helicopter, with_params
@@ -35,19 +36,40 @@ _DERIVED_RANGES = {
 # ------------------------------------------------------------------------------- points
 def make_points(
     params: Mapping[str, Any] | None,
-    speeds=None,
+    speeds: ArrayLike | None = None,
     *,
     mode: str = "grid",
     n: int | None = None,
     seed: int | None = 0,
 ) -> tuple[tuple[str, ...], dict[str, np.ndarray], dict[str, np.ndarray], tuple[int, ...]]:
-    """The points of a sweep: ``(axes, coords, flat, shape)``.
+    """The points of a sweep.
 
-    ``flat`` maps each parameter (``"speed"`` for ``speeds``) to its ``(n_points,)`` values in
-    C order of ``shape``. A grid is the Cartesian product of the given 1-D values (axes in the
-    order given, ``speed`` last); ``"random"`` draws ``n`` points uniformly and ``"lhs"`` a Latin
+    A grid is the Cartesian product of the given 1-D values (axes in the order given,
+    ``speed`` last); ``"random"`` draws ``n`` points uniformly and ``"lhs"`` a Latin
     hypercube of ``n`` points, both within the range (min to max) of each given array;
     ``"points"`` takes the arrays (all of one length) as the points themselves.
+
+    Args:
+        params: dotted parameter paths (``"rotor.radius"``, ``"flight.density"``) mapped to
+            1-D arrays of values, in the paths' units; ``None``: none.
+        speeds: flight speeds (m/s), 1-D, the ``"speed"`` axis; ``None``: none.
+        mode: one of :data:`MODES`: ``"grid"``, ``"random"``, ``"lhs"``, ``"points"``.
+        n: the number of points of ``"random"`` and ``"lhs"`` (``None`` otherwise, or the
+            length of the ``"points"`` arrays).
+        seed: the seed of NumPy's generator for ``"random"`` and ``"lhs"``.
+
+    Returns:
+        ``(axes, coords, flat, shape)``: the axis names of the result (``("point",)`` for
+        scattered points and for a grid of no parameters), the values along each axis, each
+        parameter (``"speed"`` for ``speeds``) mapped to its ``(n_points,)`` values in C order
+        of ``shape``, and the shape of the result.
+
+    Raises:
+        ValueError: an unknown ``mode``; ``speeds`` given with ``params["flight.speed"]``;
+            arrays that are not 1-D, empty or not finite; arrays of different lengths for
+            ``"points"``; ``n`` missing or below 1 for ``"random"``/``"lhs"``, given for a grid
+            or different from the number of ``"points"``.
+        TypeError: a parameter name that is not a string, or values that are not numbers.
     """
     if mode not in MODES:
         raise ValueError(f"sweep: unknown mode {mode!r}, expected one of {MODES}")
@@ -130,8 +152,17 @@ def _split_paths(names) -> tuple[list[str], dict[str, str]]:
 
 
 def check_params(heli: Helicopter, values: Mapping[str, Any]) -> None:
-    """Raise KeyError for unknown parameter paths and ValueError for values out of range,
-    naming the path (``values`` maps paths, ``"speed"`` or ``"flight.*"``, to arrays)."""
+    """Check the paths and values of a sweep's parameters against the helicopter's ranges.
+
+    Args:
+        heli: the helicopter whose paths are swept.
+        values: dotted paths, ``"speed"`` or ``"flight.*"``, mapped to arrays of values.
+
+    Raises:
+        KeyError: an unknown parameter path.
+        ValueError: a value out of range, naming the path (as the part's constructor says).
+        TypeError: a value that is not a real number.
+    """
     flat = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in values.items()}
     heli_paths, flight_fields = _split_paths(flat)
     if heli_paths:

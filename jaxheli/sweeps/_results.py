@@ -6,8 +6,9 @@ import csv
 import dataclasses
 import io
 import json
+import os
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jax
 import numpy as np
@@ -16,22 +17,38 @@ from jaxheli.io import to_jsonable
 from jaxheli.pytree import key_name
 from jaxheli.validity import count_reasons, reason_names, summary
 
+if TYPE_CHECKING:
+    import pandas as pd
+
 
 # ------------------------------------------------------------------------------- result
 @dataclasses.dataclass
 class SweepResult:
     """Results of :func:`sweep` as NumPy arrays with named axes.
 
-    ``axes``: names of the leading axes of every array in ``values`` (a grid: the parameter
-    names then ``"speed"``; random and LHS samples: ``("point",)``). ``coords``: for a grid,
-    each axis name to its 1-D values; for a sample, each parameter name to its ``(n,)`` values
-    along ``"point"``. ``values``: what ``fn`` returned, a pytree of arrays of shape
-    ``shape + (per-point shape)``. ``valid``: boolean array of ``shape``, False where a point
-    has any reason code. ``reasons``: int32 array of ``shape``, the bit set of
-    :mod:`jaxheli.validity` reasons of each point (0 = valid: ``trim_failed``, ``nonfinite``,
-    ``high_advance_ratio``, ``reversed_flow``, ``flap_bandwidth``); see :meth:`reason_counts`,
-    :meth:`invalid_points` and :meth:`validity_summary`. ``info``: chunk size, devices,
-    timings, bytes per point, and ``reason_counts``.
+    See :meth:`reason_counts`, :meth:`invalid_points` and :meth:`validity_summary` for the
+    validity of the points, :meth:`columns`, :meth:`to_csv`, :meth:`to_npz` and
+    :meth:`to_dataframe` for flat tables and files.
+
+    Attributes:
+        axes: names of the leading axes of every array in ``values`` (a grid: the parameter
+            names then ``"speed"``; random and LHS samples: ``("point",)``).
+        coords: for a grid, each axis name to its 1-D values; for a sample, each parameter
+            name to its ``(n,)`` values along ``"point"``.
+        values: what ``fn`` returned, a pytree of arrays of shape ``shape + (per-point
+            shape)``.
+        valid: boolean array of ``shape``, False where a point has any reason code.
+        mode: how the points were made (``"grid"``, ``"random"``, ``"lhs"``, ``"points"``).
+        info: chunk size, devices, timings, bytes per point, and ``reason_counts``.
+        reasons: int32 array of ``shape``, the bit set of :mod:`jaxheli.validity` reasons of
+            each point (0 = valid; ``trim_failed``, ``nonfinite``, ``high_advance_ratio``,
+            ``reversed_flow``, ``flap_bandwidth``, ``parameter_out_of_range``,
+            ``blade_stall``); -1 where a point is invalid without a recorded code (built by
+            hand, or read from an older file). ``None`` at construction derives it from
+            ``valid``.
+
+    Raises:
+        ValueError: at construction, ``reasons`` and ``valid`` differ in shape.
     """
 
     axes: tuple[str, ...]
@@ -54,10 +71,12 @@ class SweepResult:
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """The shape of the points (the leading axes of every value array)."""
         return tuple(self.valid.shape)
 
     @property
     def n_points(self) -> int:
+        """The number of points."""
         return int(self.valid.size)
 
     @property
@@ -66,8 +85,13 @@ class SweepResult:
         return int(self.valid.size - np.count_nonzero(self.valid))
 
     def reason_counts(self) -> dict[str, int]:
-        """Invalid points per reason (a point may count under several); ``"unknown"`` counts
-        invalid points without a recorded code (results from files written before codes)."""
+        """Invalid points per reason (a point may count under several).
+
+        Returns:
+            Every reason name of :data:`jaxheli.validity.REASONS` mapped to its number of points;
+            plus ``"unknown"``, counting invalid points without a recorded code (results from
+            files written before codes), when there are any.
+        """
         counts = count_reasons(self.reasons)
         unknown = int(np.count_nonzero(self.reasons < 0))
         if unknown:
@@ -75,9 +99,19 @@ class SweepResult:
         return counts
 
     def invalid_points(self, reason: str | None = None) -> dict[str, np.ndarray]:
-        """Where the invalid points are: ``index`` (``(m, ndim)`` indices into :attr:`shape`),
-        every parameter's value there and their ``reasons`` codes; only points with ``reason``
-        (a :data:`jaxheli.validity.REASONS` name) when given."""
+        """Where the invalid points are.
+
+        Args:
+            reason: a :data:`jaxheli.validity.REASONS` name: only the points flagged with it;
+                ``None``: every invalid point.
+
+        Returns:
+            ``index`` (``(m, ndim)`` indices into :attr:`shape`), every parameter's value there
+            (``(m,)`` each) and their ``reasons`` codes.
+
+        Raises:
+            ValueError: ``reason`` is not a reason name.
+        """
         from jaxheli.validity import REASONS
 
         if reason is None:
@@ -93,14 +127,22 @@ class SweepResult:
         return out
 
     def validity_summary(self, max_examples: int = 3) -> str:
-        """Text: how many points are invalid, per reason, with example coordinates (and the
-        leaves outside their range, ``info["out_of_range"]``)."""
+        """Text: how many points are invalid, per reason, with example coordinates.
+
+        Args:
+            max_examples: how many points of each reason are shown.
+
+        Returns:
+            The report of :func:`jaxheli.validity.summary`, with the leaves outside their range
+            (``info["out_of_range"]``) where the sweep recorded them.
+        """
         return summary(
             self.reasons, self.point_coords(), max_examples, self.info.get("out_of_range")
         )
 
     @property
     def param_names(self) -> tuple[str, ...]:
+        """The names of ``coords`` (the swept parameters, ``speed`` included)."""
         return tuple(self.coords)
 
     def __getitem__(self, key):
@@ -112,15 +154,25 @@ class SweepResult:
         return self.values[key]
 
     def point_coords(self) -> dict[str, np.ndarray]:
-        """Each parameter's value at every point, arrays of :attr:`shape`."""
+        """Each parameter's value at every point.
+
+        Returns:
+            Each parameter name mapped to an array of :attr:`shape` (a grid's axes broadcast
+            against each other).
+        """
         if self.mode != "grid":
             return dict(self.coords)
         grids = np.meshgrid(*(self.coords[a] for a in self.axes), indexing="ij")
         return dict(zip(self.axes, grids, strict=True))
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Flat columns, one row per point: the parameters, then every output component
-        (``roots[0]``...; complex values stay complex), then ``valid``."""
+        """Flat columns, one row per point.
+
+        Returns:
+            The parameters, then every output component (``roots[0]``...; complex values stay
+            complex), then ``valid`` and ``reasons``: each an ``(n_points,)`` array, in C order of
+            :attr:`shape`.
+        """
         cols = {k: np.ravel(v) for k, v in self.point_coords().items()}
         n = self.n_points
         for name, leaf in _named_leaves(self.values):
@@ -135,8 +187,15 @@ class SweepResult:
         cols["reasons"] = np.ravel(self.reasons)
         return cols
 
-    def to_dataframe(self):
-        """A pandas DataFrame, one row per point (pandas is imported here; not a dependency)."""
+    def to_dataframe(self) -> pd.DataFrame:
+        """A pandas DataFrame, one row per point (pandas is imported here; not a dependency).
+
+        Returns:
+            A ``pandas.DataFrame`` of :meth:`columns`.
+
+        Raises:
+            ImportError: pandas is not installed.
+        """
         try:
             import pandas as pd
         except ImportError:
@@ -146,15 +205,22 @@ class SweepResult:
             ) from None
         return pd.DataFrame(self.columns())
 
-    def to_csv(self, path) -> None:
+    def to_csv(self, path: str | os.PathLike) -> None:
         """Write :meth:`columns` as CSV, one row per point, atomically.
 
         RFC 4180 CSV through the :mod:`csv` module: names such as ``A[0,1]`` are quoted, so a
         reader that goes by column name (``csv.DictReader``, ``pandas.read_csv``) finds every
-        column. Complex columns are split into ``NAME_re`` / ``NAME_im``; floats are written
-        with 17 significant digits (exact round trip); ``valid`` is 1 or 0, ``reasons`` the
-        reason code and ``reason_names`` its names joined by ``;`` (empty when valid, see
-        :mod:`jaxheli.validity`)."""
+        column. Complex columns are split into ``NAME_re`` / ``NAME_im``; floats are written with
+        17 significant digits (exact round trip); ``valid`` is 1 or 0, ``reasons`` the reason
+        code and ``reason_names`` its names joined by ``;`` (empty when valid, see
+        :mod:`jaxheli.validity`).
+
+        Args:
+            path: the file to write (replaced atomically, :func:`jaxheli.io.atomic_write_text`).
+
+        Raises:
+            OSError: the file cannot be written.
+        """
         from jaxheli.io import atomic_write_text
 
         names, data = [], []
@@ -174,9 +240,16 @@ class SweepResult:
             writer.writerow([_csv_cell(x) for x in row])
         atomic_write_text(path, buf.getvalue())
 
-    def to_npz(self, path) -> None:
-        """Write an ``.npz`` (``coord:NAME``, ``value:PATH``, ``valid``, ``meta`` as JSON),
-        atomically; :meth:`from_npz` reads it back."""
+    def to_npz(self, path: str | os.PathLike) -> None:
+        """Write an ``.npz`` (``coord:NAME``, ``value:PATH``, ``valid``, ``reasons``, ``meta`` as
+        JSON), atomically; :meth:`from_npz` reads it back.
+
+        Args:
+            path: the file to write (replaced atomically, :func:`jaxheli.io.atomic_write_bytes`).
+
+        Raises:
+            OSError: the file cannot be written.
+        """
         from jaxheli.io import atomic_write_bytes
 
         arrays = {f"coord:{k}": np.asarray(v) for k, v in self.coords.items()}
@@ -199,8 +272,20 @@ class SweepResult:
         atomic_write_bytes(path, buf.getvalue())
 
     @classmethod
-    def from_npz(cls, path) -> SweepResult:
-        """Read a file written by :meth:`to_npz` (values as a dict, or one array)."""
+    def from_npz(cls, path: str | os.PathLike) -> SweepResult:
+        """Read a file written by :meth:`to_npz`.
+
+        Args:
+            path: the ``.npz`` file.
+
+        Returns:
+            The result, its values as a dict of arrays by dotted name (or one array where the
+            sweep returned one); a file without ``reasons`` gets -1 at its invalid points.
+
+        Raises:
+            OSError: the file cannot be read.
+            KeyError: the file lacks an entry :meth:`to_npz` writes.
+        """
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             coords = {k: z[f"coord:{k}"] for k in meta["coords"]}

@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
+from numpy.typing import ArrayLike
 
 from jaxheli.model._flight import Flight
 from jaxheli.model._helicopter import Helicopter, with_params
@@ -45,7 +46,7 @@ def sweep(
     fn: Callable,
     heli: Helicopter,
     params: Mapping[str, Any] | None = None,
-    speeds=None,
+    speeds: ArrayLike | None = None,
     *,
     mode: str = "grid",
     n: int | None = None,
@@ -54,33 +55,56 @@ def sweep(
     chunk_size: int | None = None,
     memory_budget_bytes: int = DEFAULT_MEMORY_BUDGET,
     progress: bool | None = None,
-    devices: Sequence | None = None,
+    devices: Sequence[jax.Device] | None = None,
     checked: bool = False,
 ) -> SweepResult:
     """Evaluate ``fn(heli, flight)`` over a set of points (:mod:`jaxheli.sweeps`).
 
-    ``fn`` takes a :class:`~jaxheli.Helicopter` and a :class:`~jaxheli.Flight` with scalar
-    leaves and returns a pytree of arrays (e.g. :func:`jaxheli.pipelines.longitudinal_roots`);
-    it is compiled once
-    per chunk size and helicopter layout (keep the same function object to reuse it).
-    ``params`` maps dotted paths (``"rotor.hub_stiffness"``, ``"tailplane.volume_ratio"``,
-    ``"flight.density"``...) to values (SI); ``speeds`` are airspeeds in m/s (axis
-    ``"speed"``). ``mode="grid"``: every combination, axes in the order given then ``speed``;
-    ``"random"`` / ``"lhs"``: ``n`` points drawn (uniform / Latin hypercube, ``seed``) within
-    the range of each array; ``"points"``: the given arrays (one length) are the points.
-    ``flight`` gives the leaves not swept (default level flight at sea
-    level). ``chunk_size`` (rounded up to a multiple of the number of devices) overrides the
-    choice from ``memory_budget_bytes``. ``progress``: a text bar on stderr (default: when
-    stderr is a terminal and there is more than one chunk). ``devices``: default
-    ``jax.devices()``.
-
-    Returns a :class:`SweepResult`; ``n_invalid`` counts points with a reason code
+    ``fn`` is compiled once per chunk size and helicopter layout (keep the same function
+    object to reuse it). ``n_invalid`` of the result counts points with a reason code
     (:mod:`jaxheli.validity`): an output not finite, a ``converged`` output (if ``fn`` returns
     one, e.g. a trim's) False, an advance ratio beyond the model, a ``roots`` output faster
-    than the flap regressing mode. ``reasons`` holds the codes, ``reason_counts()`` the counts
-    per reason, ``invalid_points()`` where they are. ``checked=True`` raises
-    :class:`jaxheli.validity.InvalidPointError` (a ``ValueError``) at the first invalid point
-    (in order), naming its parameters and reasons, instead of returning.
+    than the flap regressing mode, a parameter outside its range. ``reasons`` holds the codes,
+    ``reason_counts()`` the counts per reason, ``invalid_points()`` where they are.
+
+    Args:
+        fn: takes a :class:`~jaxheli.Helicopter` and a :class:`~jaxheli.Flight` with scalar
+            leaves and returns a pytree of arrays (e.g.
+            :func:`jaxheli.pipelines.longitudinal_roots`); traceable.
+        heli: the helicopter (scalar leaves) whose leaves are swept.
+        params: dotted paths (``"rotor.hub_stiffness"``, ``"tailplane.volume_ratio"``,
+            ``"flight.density"``...) mapped to 1-D arrays of values (SI).
+        speeds: airspeeds (m/s), 1-D (axis ``"speed"``).
+        mode: ``"grid"``: every combination, axes in the order given then ``speed``;
+            ``"random"`` / ``"lhs"``: ``n`` points drawn (uniform / Latin hypercube, ``seed``)
+            within the range of each array; ``"points"``: the given arrays (one length) are the
+            points.
+        n: the number of points of ``"random"`` and ``"lhs"``.
+        seed: the seed of ``"random"`` and ``"lhs"`` (the same on every process of a
+            multi-host sweep).
+        flight: gives the leaves not swept; ``None``: level flight at sea level.
+        chunk_size: points per chunk (rounded up to a multiple of the number of devices),
+            overriding the choice from ``memory_budget_bytes``.
+        memory_budget_bytes: what the sweep itself may allocate (bytes): the results plus the
+            chunks in flight (module docstring, **Memory**).
+        progress: a text bar on stderr; ``None``: when stderr is a terminal and there is more
+            than one chunk.
+        devices: the devices the batch axis is split over; ``None``: ``jax.devices()``.
+        checked: raise at the first invalid point instead of returning.
+
+    Returns:
+        The :class:`SweepResult`: the outputs with named axes, ``valid``, ``reasons`` and
+        ``info`` (chunk size, devices, compile and run times, bytes per point).
+
+    Raises:
+        jaxheli.validity.InvalidPointError: with ``checked=True``, at the first invalid point
+            (in order), naming its parameters and reasons (a ``ValueError``).
+        ValueError: bad points (see :func:`make_points`), a parameter value out of range, no
+            devices, results alone larger than ``memory_budget_bytes``, a budget too small for
+            one point a device, or a ``chunk_size`` that is not a positive integer.
+        KeyError: an unknown parameter path.
+        TypeError: a helicopter or flight with non-scalar leaves, or values that are not
+            numbers.
     """
     plan = _plan(fn, heli, params, speeds, mode, n, seed, flight, chunk_size,
                  memory_budget_bytes, devices)  # fmt: skip
