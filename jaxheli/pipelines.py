@@ -18,7 +18,7 @@ __all__ = [
 
 # ------------------------------------------------------------------------------- ready-made fns
 #: Eigenvalue backend of the ready-made functions below: their matrices are 4x4, where the
-#: closed form is about 10x faster than LAPACK (0.2 against 2.8 us a matrix at 1e5) at about
+#: closed form is about 10x faster than LAPACK (``benchmarks/roots.py`` measures both) at about
 #: 1e-12 ||A||_F (module :mod:`jaxheli.eig`), far inside the model's own accuracy.
 READY_MADE_ROOTS_METHOD = "closed"
 

@@ -12,8 +12,9 @@ import numpy as np
 DEFAULT_MEMORY_BUDGET = 1 << 30
 
 
-#: Guess of the XLA temporaries per point before a program has been measured (bytes). Measured
-#: for the longitudinal pipeline (trim, derivatives, two sets of roots): about 6.3 kB.
+#: Guess of the XLA temporaries per point before a program has been measured (bytes): a margin
+#: over what the longitudinal pipeline (trim, derivatives, two sets of roots) needs, less than
+#: half of it.
 TEMP_BYTES_PER_POINT = 16 * 1024
 
 
@@ -21,11 +22,10 @@ TEMP_BYTES_PER_POINT = 16 * 1024
 MIN_CHUNK = 256
 
 
-#: Largest chunk per device on a CPU (points). Measured (2-core CPU, longitudinal roots of
-#: generic_hingeless, chunk sizes timed alternately in one process, best of 2-3 sweeps):
-#: 2 x 10^5 points at 206k / 208k / 204k / 147k points/s with chunks of 4096 / 8192 / 16384 /
-#: 65536; 4 x 10^5 points at 230k / 224k / 205k with 8192 / 16384 / 32768. Larger chunks'
-#: temporaries outgrow the caches. GPUs want large batches: no cap there.
+#: Largest chunk per device on a CPU (points). On a CPU the throughput of the longitudinal
+#: roots stops growing from a few thousand points a chunk and falls for much larger chunks,
+#: whose temporaries outgrow the caches (``benchmarks/sweep.py`` measures the throughput).
+#: GPUs want large batches: no cap there.
 CPU_MAX_CHUNK = 8192
 
 
