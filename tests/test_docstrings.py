@@ -114,6 +114,19 @@ def test_public_functions_are_documented_and_typed(module_name):
     assert not found, "\n".join(found)
 
 
+@pytest.mark.parametrize("module_name", MODULES)
+def test_each_module_has_functions_to_check(module_name):
+    # Guards the filter of re-exports: a module whose every name were skipped would pass above.
+    module = importlib.import_module(module_name)
+    own = [
+        name
+        for name in module.__all__
+        if _defined_in(getattr(module, name), module_name)
+        and (inspect.isfunction(getattr(module, name)) or inspect.isclass(getattr(module, name)))
+    ]
+    assert own, f"{module_name}: no function or class of its own in __all__"
+
+
 def test_the_check_finds_what_is_missing():
     # The rule must be able to fail: a function with none of it is reported on every count.
     def bare(x, y=1):
