@@ -389,7 +389,7 @@ def shift_polynomial(coeffs: ArrayLike, sigma: ArrayLike) -> jax.Array:
     Args:
         coeffs: coefficients of ``p``, shape ``(..., n + 1)``, highest power first; batched
             over leading axes.
-        sigma: the shift (1/s), a scalar.
+        sigma: the shift (1/s), a scalar (or broadcast against the batch shape).
 
     Returns:
         The coefficients of ``q``, ``coeffs``' shape, highest power first.

@@ -52,7 +52,7 @@ def leaf(
     Args:
         unit: the SI unit (``"-"`` for dimensionless), shown in messages and docs.
         doc: one line saying what the value means.
-        default: the default value; none makes the field required.
+        default: the default value; omitted, the field is required.
         gt: exclusive lower bound, in ``unit``; ``None``: none.
         ge: inclusive lower bound.
         lt: exclusive upper bound.
@@ -70,7 +70,7 @@ def static(doc: str, *, default: Any = dataclasses.MISSING, choices: tuple | Non
 
     Args:
         doc: one line saying what the value means.
-        default: the default value; none makes the field required.
+        default: the default value; omitted, the field is required.
         choices: the allowed values (type and value must match one); ``None``: any.
 
     Returns:

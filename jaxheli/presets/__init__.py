@@ -34,8 +34,9 @@ def path(name: str) -> Traversable:
         name: a preset name (see :func:`names`).
 
     Returns:
-        The file inside the package (a ``Traversable``; a real file for an installed package,
-        use ``importlib.resources.as_file`` otherwise).
+        The file inside the package, an ``importlib.resources`` ``Traversable`` (a
+        ``pathlib.Path`` unless the package is imported from a zip;
+        ``importlib.resources.as_file`` gives a real file in every case).
 
     Raises:
         ValueError: ``name`` is not a preset; the message lists the available ones.

@@ -284,6 +284,7 @@ class SweepResult:
 
         Raises:
             OSError: the file cannot be read.
+            ValueError: the file is not one NumPy reads without pickles.
             KeyError: the file lacks an entry :meth:`to_npz` writes.
         """
         with np.load(path, allow_pickle=False) as z:
