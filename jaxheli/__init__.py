@@ -20,6 +20,7 @@ import sys as _sys
 if _sys.version_info < (3, 12):  # noqa: UP036 - first, so older Pythons get this line
     raise ImportError(f"jaxheli needs Python 3.12 or newer, this is {_sys.version.split()[0]}")
 
+from jaxheli import control as control
 from jaxheli import eig as eig
 from jaxheli import io as io
 from jaxheli import linear as linear
@@ -29,6 +30,7 @@ from jaxheli import objectives as objectives
 from jaxheli import pipelines as pipelines
 from jaxheli import presets as presets
 from jaxheli import pytree as pytree
+from jaxheli import responses as responses
 from jaxheli import sweeps as sweeps
 from jaxheli import validity as validity
 from jaxheli._compile import enable_compilation_cache as enable_compilation_cache
@@ -119,6 +121,7 @@ __all__ = [
     "body_derivatives",
     "body_loads",
     "characteristic_polynomial",
+    "control",
     "coupled",
     "coupled_with_flapping",
     "damp",
@@ -146,6 +149,7 @@ __all__ = [
     "polynomial_roots",
     "presets",
     "pytree",
+    "responses",
     "rotate_derivatives",
     "roots",
     "rotor_loads",
