@@ -60,15 +60,18 @@ def test_leading_batch_axes_broadcast():
     C = jnp.asarray(rng.normal(size=(3, 3, 4)))
     D = jnp.zeros((3, 2))
     t, w = jnp.linspace(0.0, 2.0, 5), jnp.array([0.5, 2.0])
-    y = jr.step_response(A, B, C, D, t)
-    G = jr.frequency_response(A, B, C, D, w)
+    step, freq, free = (
+        jax.jit(f) for f in (jr.step_response, jr.frequency_response, jr.initial_response)
+    )
+    y = step(A, B, C, D, t)
+    G = freq(A, B, C, D, w)
     x0 = jnp.ones(4)
-    y0 = jr.initial_response(A, C, x0, t)
+    y0 = free(A, C, x0, t)
     assert y.shape == (3, 5, 3, 2) and G.shape == (3, 2, 3, 2) and y0.shape == (3, 5, 3)
     for i in range(3):
-        np.testing.assert_allclose(y[i], jr.step_response(A[i], B, C[i], D, t), rtol=1e-12)
-        np.testing.assert_allclose(G[i], jr.frequency_response(A[i], B, C[i], D, w), rtol=1e-12)
-        np.testing.assert_allclose(y0[i], jr.initial_response(A[i], C[i], x0, t), rtol=1e-12)
+        np.testing.assert_allclose(y[i], step(A[i], B, C[i], D, t), rtol=1e-12)
+        np.testing.assert_allclose(G[i], freq(A[i], B, C[i], D, w), rtol=1e-12)
+        np.testing.assert_allclose(y0[i], free(A[i], C[i], x0, t), rtol=1e-12)
 
 
 def test_bad_shapes_are_refused():
@@ -87,37 +90,44 @@ def test_bad_shapes_are_refused():
 
 # ----------------------------------------------------------- gradients through the model
 def _quantities(k, flight):
-    """q at 2 s after a unit B1 step (rad/s per rad), |q/B1| and |a_z/theta0| at 1 rad/s (dB)."""
+    """q at 2 s after a unit B1 step (rad/s per rad), |q/B1| and |a_z/theta0| at 1 rad/s (dB);
+    the model's A, B beside them."""
     m = jaxheli.longitudinal(jaxheli.with_params(HELI, {"rotor.hub_stiffness": k}), flight)
     y = jr.step_response(m, T2, outputs=("q",))
     mag = jr.magnitude_db(jr.frequency_response(m, W1, outputs=("q", "a_z")))
-    return jnp.stack([y[-1, 0, 0], mag[0, 0, 0], mag[0, 1, 1]])
+    return jnp.stack([y[-1, 0, 0], mag[0, 0, 0], mag[0, 1, 1]]), (m.A, m.B)
 
 
-_values = jax.jit(_quantities)
-_jacobian = jax.jit(jax.jacfwd(_quantities))
+@jax.jit
+def _value_and_derivative(k, flight):
+    # one compiled program for the values (central differences) and the derivative
+    f, df, aux = jax.jvp(lambda k: _quantities(k, flight), (k,), (jnp.ones_like(k),), has_aux=True)
+    return f, df, aux
 
 
-@pytest.mark.parametrize("speed", [0.0, 40.0], ids=["hover", "40mps"])
-def test_gradient_wrt_hub_stiffness_matches_central_differences(speed):
-    flight = jaxheli.Flight(speed=speed)
-    k0 = jnp.asarray(float(HELI.rotor.hub_stiffness))  # N m/rad
-    f = np.asarray(_values(k0, flight))
-    g = np.asarray(_jacobian(k0, flight))
+K0 = jnp.asarray(float(HELI.rotor.hub_stiffness))  # N m/rad
+
+
+@pytest.fixture(scope="module", params=[0.0, 40.0], ids=["hover", "40mps"])
+def at_speed(request):
+    flight = jaxheli.Flight(speed=request.param)
+    return flight, _value_and_derivative(K0, flight)
+
+
+def test_gradient_wrt_hub_stiffness_matches_central_differences(at_speed):
+    flight, (f, g, _) = at_speed
+    f, g = np.asarray(f), np.asarray(g)
     assert np.all(np.isfinite(f)) and np.all(np.isfinite(g))
-    h = 1e-5 * float(k0)
-    fd = (np.asarray(_values(k0 + h, flight)) - np.asarray(_values(k0 - h, flight))) / (2 * h)
-    scale = np.maximum(np.abs(f), 1e-3) / float(k0)  # per relative change of the stiffness
+    h = 1e-5 * float(K0)
+    up = np.asarray(_value_and_derivative(K0 + h, flight)[0])
+    down = np.asarray(_value_and_derivative(K0 - h, flight)[0])
+    fd = (up - down) / (2 * h)
+    scale = np.maximum(np.abs(f), 1e-3) / float(K0)  # per relative change of the stiffness
     assert np.max(np.abs(g - fd) / scale) < 1e-6, (g, fd)
     assert np.max(np.abs(g) / scale) > 1e-4  # the quantities do depend on the stiffness
 
 
 # ------------------------------------------------------ gradients through a feedback gain
-@pytest.fixture(scope="module")
-def plants():
-    return {s: jaxheli.longitudinal(HELI, jaxheli.Flight(speed=s)) for s in (0.0, 40.0)}
-
-
 def _loop_quantities(K, A, B):
     """Closed loop ``A + B K`` (full-state feedback ``u = K x``): q at 2 s after a B1 step,
     |theta/B1| at 1 rad/s (dB), phase of u/theta0 there (deg)."""
@@ -143,15 +153,14 @@ def _central(fun, K, *args, h=1e-6):
     return cols
 
 
-@pytest.mark.parametrize("speed", [0.0, 40.0], ids=["hover", "40mps"])
-def test_gradient_wrt_feedback_gain_matches_central_differences(plants, speed):
-    m = plants[speed]
+def test_gradient_wrt_feedback_gain_matches_central_differences(at_speed):
+    A, B = at_speed[1][2]
     # pitch-rate and attitude feedback to the cyclic (rad per rad/s, rad per rad)
     K = jnp.array([[0.0, 0.0, 0.2, 0.4], [0.0, -0.005, 0.0, 0.0]])
-    f = np.asarray(_loop(K, m.A, m.B))
-    J = np.asarray(_loop_jac(K, m.A, m.B))
+    f = np.asarray(_loop(K, A, B))
+    J = np.asarray(_loop_jac(K, A, B))
     assert np.all(np.isfinite(f)) and np.all(np.isfinite(J))
-    fd = _central(_loop, K, m.A, m.B)
+    fd = _central(_loop, K, A, B)
     # per output, relative to its largest sensitivity (the w gain's is 1e3 times the others)
     scale = np.max(np.abs(J), axis=(1, 2), keepdims=True)
     assert np.max(np.abs(J - fd) / scale) < 1e-6
@@ -168,6 +177,6 @@ def test_gradient_at_repeated_roots():
             G = jr.frequency_response(A, B, C, D, W1)
             return jnp.stack([y[-1, 0, 0], jr.magnitude_db(G)[0, 0, 0]])
 
-        J = np.asarray(jax.jacrev(q)(A))
+        J = np.asarray(jax.jit(jax.jacrev(q))(A))
         assert np.all(np.isfinite(J))
-        np.testing.assert_allclose(J, _central(q, A), rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(J, _central(jax.jit(q), A), rtol=1e-6, atol=1e-8)
