@@ -193,3 +193,22 @@ def test_missing_python_control_names_the_extra(models, monkeypatch):
     monkeypatch.setitem(sys.modules, "control", None)  # import control -> ImportError
     with pytest.raises(ImportError, match=r"pip install control.*test"):
         jc.to_control(models["longitudinal"])
+
+
+def test_a_plant_with_its_own_outputs():
+    from optim import LinearPlant
+
+    A = np.array([[-1.0, 2.0], [0.0, -3.0]])
+    plant = LinearPlant(
+        A, np.array([[0.0], [1.0]]), np.array([[1.0, 1.0]]), np.array([[0.5]]),
+        state_names=("q", "theta"), input_names=("B1",), output_names=("y",),
+    )  # fmt: skip
+    s = jc.to_control(plant)  # its own C, D by default
+    np.testing.assert_array_equal(s.C, [[1.0, 1.0]])
+    np.testing.assert_array_equal(s.D, [[0.5]])
+    assert s.output_labels == ["y"]
+    assert jc.outputs(plant, "state")[2:] == (("q", "theta"), ("rad/s", "rad"))
+    assert jc.outputs(plant, "attitudes")[2] == ("theta",)
+    theirs = ct.step_response(s, T=T, squeeze=False).outputs
+    _close(jr.step_response(plant, T), np.moveaxis(theirs, -1, 0))
+    assert jc.to_dict(plant)["output_units"] == ["-"]
