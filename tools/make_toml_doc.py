@@ -79,7 +79,10 @@ def _section(sec: str) -> list[str]:
     for item in field_lines(typ):
         if item["name"] == "absent":
             continue
-        unit = item["unit"] if item["kind"] == "leaf" else "(integer)"
+        if item["kind"] == "leaf":
+            unit = item["unit"]
+        else:  # a static field: its kind from its default
+            unit = "(text)" if isinstance(getattr(typ, item["name"], None), str) else "(integer)"
         if item["default"] is None:
             default = "**required**"
         else:
