@@ -2,7 +2,8 @@
 
 ``python -m benchmarks.report`` rewrites the part of the README between the ``BEGIN
 GENERATED`` and ``END GENERATED`` markers from the results files present (``summary.json`` of
-``python -m benchmarks``, ``latency.json`` of ``python -m benchmarks.latency``); ``--check``
+``python -m benchmarks``, ``latency.json`` of ``python -m benchmarks.latency``, ``sweep.json``
+of ``python -m benchmarks.sweep``); ``--check``
 exits 1 when the README differs from what the files give. So a figure in the README is always
 one a results file holds, with the machine it was measured on.
 """
@@ -67,6 +68,26 @@ def latency_table(res: dict) -> str:
     return "\n".join(lines)
 
 
+def sweep_table(res: dict) -> str:
+    m = res["machine"]
+    cpu = m.get("cpu_model") or m.get("machine") or "unknown CPU"
+    lines = [
+        f"**Sweep throughput** (`python -m benchmarks.sweep`; {cpu}, {m.get('cpu_count')} CPUs, "
+        f"JAX {m.get('jax')}): `{res['function']}` of `{res['helicopter']}` over "
+        f"{res['grid']}, each run a fresh process.",
+        "",
+        "| points | precision | host devices | points/s | us/point | compile s | peak RSS MB |",
+        "|---:|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in res["runs"]:
+        lines.append(
+            f"| {r['n_points']:,} | {r.get('precision', 'float64')} | {r['devices']} | "
+            f"{r['points_per_s']:,.0f} | {r['us_per_point']:.2f} | {r['compile_s']:.1f} | "
+            f"{r['peak_rss_bytes'] / 2**20:.0f} |"
+        )
+    return "\n".join(lines)
+
+
 def summary_table(res: dict) -> str:
     s = res["summary"]
     lines = [
@@ -109,7 +130,9 @@ def summary_table(res: dict) -> str:
 
 def generated() -> str:
     parts = []
-    for name, fn in (("latency.json", latency_table), ("summary.json", summary_table)):
+    tables = (("latency.json", latency_table), ("sweep.json", sweep_table),
+              ("summary.json", summary_table))  # fmt: skip
+    for name, fn in tables:
         path = RESULTS / name
         if path.exists():
             parts.append(fn(json.loads(path.read_text())))

@@ -300,6 +300,23 @@ class Gains:
 
 
 # --------------------------------------------------------------------------- design space
+def describe_design(space: Any, design: Design) -> dict:
+    """``{"params": by path, "gains": by name, "K": nested lists}`` of one design of ``space``
+    (a :class:`DesignSpace` or an :class:`optim.PlantSpace`: anything with ``param_values``,
+    ``gain_values``, ``gain_matrices``, ``param_names``, ``gain_names`` and ``scheduled``)."""
+    vals = np.asarray(space.param_values(design), dtype=float)
+    gains = np.asarray(space.gain_values(design), dtype=float)
+    out: dict[str, Any] = {
+        "params": {n: float(v) for n, v in zip(space.param_names, vals, strict=True)}
+    }
+    if space.scheduled:
+        out["gains"] = {n: [float(x) for x in gains[:, c]] for c, n in enumerate(space.gain_names)}
+    else:
+        out["gains"] = {n: float(gains[0, c]) for c, n in enumerate(space.gain_names)}
+    out["K"] = np.asarray(space.gain_matrices(design), dtype=float).tolist()
+    return out
+
+
 @dataclasses.dataclass(frozen=True)
 class DesignSpace:
     """What the optimiser may change: helicopter ``params`` and feedback ``gains``.
@@ -625,19 +642,7 @@ class DesignSpace:
         Returns:
             ``{"params": by path, "gains": by name, "K": nested lists}``.
         """
-        vals = np.asarray(self.param_values(design), dtype=float)
-        gains = np.asarray(self.gain_values(design), dtype=float)
-        out: dict[str, Any] = {
-            "params": {n: float(v) for n, v in zip(self.param_names, vals, strict=True)}
-        }
-        if self.scheduled:
-            out["gains"] = {
-                n: [float(x) for x in gains[:, c]] for c, n in enumerate(self.gain_names)
-            }
-        else:
-            out["gains"] = {n: float(gains[0, c]) for c, n in enumerate(self.gain_names)}
-        out["K"] = np.asarray(self.gain_matrices(design), dtype=float).tolist()
-        return out
+        return describe_design(self, design)
 
     def to_dict(self) -> dict:
         """The specification as plain data (for the result and checkpoint files).

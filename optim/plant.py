@@ -39,7 +39,7 @@ import optax
 from jaxheli.eig import damping_ratio, natural_frequency, roots
 from jaxheli.objectives import smooth_spectral_abscissa
 from jaxheli.pytree import leaf, part, static
-from optim.design import _EDGE, Design, Param
+from optim.design import _EDGE, Design, Param, describe_design
 from optim.settings import Checkpointing, Progress, Solver, SolverConfig, Stopping, resolve
 
 __all__ = [
@@ -543,19 +543,7 @@ class PlantSpace:
 
     def describe(self, design: Design) -> dict:
         """Physical values and gains of one design (JSON-able)."""
-        vals = np.asarray(self.param_values(design), dtype=float)
-        gains = np.asarray(self.gain_values(design), dtype=float)
-        out: dict[str, Any] = {
-            "params": {n: float(v) for n, v in zip(self.param_names, vals, strict=True)}
-        }
-        if self.scheduled:
-            out["gains"] = {
-                n: [float(x) for x in gains[:, c]] for c, n in enumerate(self.gain_names)
-            }
-        else:
-            out["gains"] = {n: float(gains[0, c]) for c, n in enumerate(self.gain_names)}
-        out["K"] = np.asarray(self.gain_matrices(design), dtype=float).tolist()
-        return out
+        return describe_design(self, design)
 
 
 # --------------------------------------------------------------------------- the goal

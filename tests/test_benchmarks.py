@@ -115,3 +115,11 @@ def test_gpu_script_skips_cleanly_without_a_gpu(capsys):
         pytest.skip("a GPU is visible: the skip path does not apply")
     assert gpu.main([]) == 0
     assert "no GPU" in capsys.readouterr().out
+
+
+def test_benchmarks_readme_figures_are_generated_from_the_results():
+    from benchmarks import report
+
+    text = report.README.read_text()
+    assert report.BEGIN in text and report.END in text
+    assert report.render(text) == text, "run python -m benchmarks.report"
