@@ -10,6 +10,9 @@ import numpy as np
 import jaxheli
 from jaxheli.pytree import replace
 
+# also imported by tools/make_validation.py, outside the test run: float64 there too
+jax.config.update("jax_enable_x64", True)
+
 N_BATCH = 22  #: rows of the batched load evaluation (11 central-difference pairs)
 
 
