@@ -17,6 +17,11 @@ A helicopter's ``name`` is static metadata that no result depends on; it is blan
 call so that two helicopters that differ only in name (a user TOML of the same layout as a
 preset) share a program.
 
+Every compiled program stays in memory for the life of the process. On a CPU each one also maps
+hundreds to thousands of memory regions, of which a process may hold ``vm.max_map_count``
+(65530 by default on Linux): a session that compiles a hundred or so different large programs
+(many structures, batch shapes or static options) should call ``jax.clear_caches()`` now and then.
+
 **Across processes.** :func:`enable_compilation_cache` turns on JAX's persistent cache (XLA's
 compiled code on disk) and, beside it, keeps each self-compiling function's *lowered* program
 (``jax.export``, one file per structure): JAX's cache still traces and lowers the Python code

@@ -179,6 +179,7 @@ def test_chunk_size_chosen_from_the_budget():
 _MEMORY_SCRIPT = """
 import gc, importlib, json, resource, sys, threading, time
 import jax, jax.numpy as jnp, numpy as np
+jax.config.update("jax_enable_x64", True)
 import jaxheli
 S = jaxheli.sweeps
 
@@ -265,6 +266,7 @@ def test_million_point_sweep_stays_within_the_memory_budget():
 _SHARD_SCRIPT = """
 import importlib, json, sys
 import jax, numpy as np
+jax.config.update("jax_enable_x64", True)
 sys.path.insert(0, sys.argv[2])
 import jaxheli
 S = jaxheli.sweeps
