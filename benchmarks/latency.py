@@ -191,7 +191,7 @@ def stage_sizes() -> list[dict]:
     import jax.numpy as jnp
 
     def loads(h, f):
-        return body_loads(h, f, jnp.zeros(3), jnp.zeros(3), jnp.zeros(4))
+        return body_loads(h, f.density, jnp.zeros(3), jnp.zeros(3), jnp.zeros(4))
 
     stages = {
         "body loads (one evaluation)": (loads, (heli, flight)),
