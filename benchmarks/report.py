@@ -30,18 +30,10 @@ def _machine(m: dict) -> str:
     ).replace(" , ", " ")
 
 
-def _load(res: dict) -> str:
-    for key in ("loadavg_before_after", "load_average_start"):
-        if res.get(key):
-            v = res[key]
-            return f"; load average {min(v):.1f}-{max(v):.1f}"
-    return ""
-
-
 def latency_table(res: dict) -> str:
     lines = [
         f"**Time to first answer** (`python -m benchmarks.latency`; {_machine(res['machine'])}"
-        f"{_load(res)}). Wall time of a fresh process; cold: empty compilation cache, warm: the "
+        f"). Wall time of a fresh process; cold: empty compilation cache, warm: the "
         "cache the cold run filled; trace, lower and XLA: JAX's compile stages inside it.",
         "",
         "| what | cache | wall s | above the floor s | trace s | lower s | XLA s | programs "
@@ -91,7 +83,7 @@ def sweep_table(res: dict) -> str:
 def summary_table(res: dict) -> str:
     s = res["summary"]
     lines = [
-        f"**Throughput** (`python -m benchmarks`; {_machine(res['machine'])}{_load(res)}).",
+        f"**Throughput** (`python -m benchmarks`; {_machine(res['machine'])}).",
         "",
         "| figure | value |",
         "|---|---:|",

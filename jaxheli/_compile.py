@@ -17,10 +17,10 @@ A helicopter's ``name`` is static metadata that no result depends on; it is blan
 call so that two helicopters that differ only in name (a user TOML of the same layout as a
 preset) share a program.
 
-Every compiled program stays in memory for the life of the process. On a CPU each one also maps
-hundreds to thousands of memory regions, of which a process may hold ``vm.max_map_count``
-(65530 by default on Linux): a session that compiles a hundred or so different large programs
-(many structures, batch shapes or static options) should call ``jax.clear_caches()`` now and then.
+Every compiled program stays in memory for the life of the process, and on a CPU each one also
+maps many memory regions, of which a process may hold only ``vm.max_map_count``: a process
+that compiles many different large programs (structures, batch shapes, static options) should
+call ``jax.clear_caches()`` from time to time.
 
 **Across processes.** :func:`enable_compilation_cache` turns on JAX's persistent cache (XLA's
 compiled code on disk) and, beside it, keeps each self-compiling function's *lowered* program

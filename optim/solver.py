@@ -71,7 +71,7 @@ from optim.settings import Checkpointing, Progress, Solver, SolverConfig, Stoppi
 STATUS = {0: "running", 1: "ftol", 2: "gtol", 3: "budget", 4: "not finite"}
 
 #: Compiled functions kept per kind (model functions, steps, evaluators): least recently used
-#: first out, so that a long session over many design spaces or goal structures does not hold
+#: first out, so that a process exploring many design spaces or goal structures does not hold
 #: every compiled program it ever made.
 _CACHE_SIZE = 16
 
