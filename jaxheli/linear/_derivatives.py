@@ -122,11 +122,10 @@ def state_and_control_jacobians(
     """``(d loads/d states, d loads/d controls)`` at zero increments, for
     ``loads(states, controls)`` (1-D increments; ``loads`` returns an array).
 
-    Two forward-mode Jacobians, one with a tangent per state, one per control, rather than one
-    of ``n_states + n_controls`` tangents: under ``vmap`` XLA on CPU runs the narrower tangent
-    arrays faster (bo105, 10^4 points, one core: the longitudinal pipeline 11.7-12.0 -> 10.0-10.2
-    us a point, the coupled one 36.9 -> 34.7). Splitting the trim's Newton Jacobian the same
-    way was measured slower (inside the solver's ``while_loop``), so it stays one ``jacfwd``.
+    One forward-mode pass carries a tangent for every state and control: the force model is
+    traced and compiled once, not once per group of tangents. Two passes (one for the states,
+    one for the controls) ran a sweep no faster and compiled a larger program
+    (``benchmarks/results/latency.json``, the derivative stages).
 
     Args:
         loads: ``loads(states, controls)`` -> 1-D array of ``k`` loads.
@@ -138,10 +137,7 @@ def state_and_control_jacobians(
         ``(k, n_states)`` and ``(k, n_controls)`` Jacobians.
     """
     states0, controls0 = jnp.zeros(n_states, dtype=dtype), jnp.zeros(n_controls, dtype=dtype)
-    return (
-        jax.jacfwd(loads, argnums=0)(states0, controls0),
-        jax.jacfwd(loads, argnums=1)(states0, controls0),
-    )
+    return jax.jacfwd(loads, argnums=(0, 1))(states0, controls0)
 
 
 def derivatives(
@@ -624,22 +620,23 @@ def body_derivatives(
     controls = trim_state.controls
 
     def loads(states, inputs):
-        # states = body velocity (m/s) and rate (rad/s) increments, inputs = control ones
-        out = body_loads(heli, flight.density, vel0 + states[0:3], states[3:6], controls + inputs)
-        return jnp.concatenate([out.force, out.moment])
+        # states = body velocity (m/s) and rate (rad/s) increments, then the increment of the
+        # induced velocity at the tailplane (m/s); inputs = control increments. The rotor's
+        # induced velocity is the last output: with the tailplane's column it gives Mwdot in
+        # the same pass.
+        out = body_loads(
+            heli, flight.density, vel0 + states[0:3], states[3:6], controls + inputs, states[6]
+        )
+        v_i = out.rotor.lambda_i * heli.rotor.omega * heli.rotor.radius
+        return jnp.concatenate([out.force, out.moment, v_i[None]])
 
     dtype = jnp.result_type(float, trim_state.alpha)
-    Jz = jnp.concatenate(state_and_control_jacobians(loads, 6, 4, dtype), axis=1)
-
-    def lag_loads(z):
-        # z = (w in flight-path axes, increment of the induced velocity at the tailplane)
-        zero = jnp.zeros_like(z[0])
-        dx = jnp.stack([zero, zero, z[0], zero, zero, zero])
-        _, m, _, v_i = wind_loads(heli, flight, trim_state.alpha, controls, dx, None, z[1])
-        return jnp.stack([m[1], v_i])
-
-    Jl = jax.jacfwd(lag_loads)(jnp.zeros(2, dtype=dtype))
-    Mwdot = -downwash_lag(heli, flight, trim_state) * Jl[0, 1] * Jl[1, 0]
+    J_states, J_inputs = state_and_control_jacobians(loads, 7, 4, dtype)
+    Jz = jnp.concatenate([J_states[:6, :6], J_inputs[:6]], axis=1)
+    # Mwdot in flight-path axes: the pitching moment is the same in body and wind axes (the
+    # rotation is about y); a wind-axis w is the body velocity R @ (0, 0, 1).
+    dvi_dw = J_states[6, 0] * R[0, 2] + J_states[6, 2] * R[2, 2]
+    Mwdot = -downwash_lag(heli, flight, trim_state) * J_states[4, 6] * dvi_dw
     return BodyDerivatives(
         F=Jz[:3, :6], Mo=Jz[3:, :6], F_c=Jz[:3, 6:], Mo_c=Jz[3:, 6:],
         J=inertia_tensor(heli), mass=heli.mass.mass + 0.0 * Jz[0, 0], velocity=vel0,
