@@ -35,6 +35,7 @@ from jaxheli import responses as responses
 from jaxheli import sweeps as sweeps
 from jaxheli import validity as validity
 from jaxheli._compile import enable_compilation_cache as enable_compilation_cache
+from jaxheli._compile import source_hash as source_hash
 from jaxheli._compile import stored_program as stored_program
 from jaxheli.eig import characteristic_polynomial as characteristic_polynomial
 from jaxheli.eig import damp as damp
@@ -156,6 +157,7 @@ __all__ = [
     "rotate_derivatives",
     "roots",
     "rotor_loads",
+    "source_hash",
     "spectral_abscissa",
     "stored_program",
     "sweep",

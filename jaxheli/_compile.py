@@ -55,6 +55,7 @@ __all__ = [
     "disable_program_store",
     "enable_compilation_cache",
     "self_compiling",
+    "source_hash",
     "stored_program",
 ]
 
@@ -92,14 +93,28 @@ def announce_compilations(on: bool) -> None:
 
 
 @functools.cache
-def _source_hash() -> str:
-    # The stored programs are lowered from this source: any edit makes them another key.
-    root = Path(__file__).resolve().parent
+def source_hash(folder: str | Path) -> str:
+    """A hash of the Python source under ``folder`` (every ``*.py``, by path and bytes): what
+    a library built on jaxheli puts in a :func:`stored_program` name, so that an edit of its
+    own code makes its stored programs another key.
+
+    Args:
+      folder: the package folder (e.g. ``Path(mypackage.__file__).parent``).
+
+    Returns:
+      16 hexadecimal digits; computed once per folder and process.
+    """
+    root = Path(folder).resolve()
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
+
+
+def _source_hash() -> str:
+    # The stored programs are lowered from this source: any edit makes them another key.
+    return source_hash(Path(__file__).resolve().parent)
 
 
 def _note(text: str) -> None:
@@ -123,15 +138,16 @@ def stored_program(
     compiler_options: dict | None = None,
 ) -> Callable | None:
     """A function that runs ``fn(*args)`` (same result pytree) from its stored lowered program,
-    written on first use, or ``None`` while no program store is enabled or ``fn`` cannot be
-    exported (the caller then jits ``fn`` itself).
+    written on first use, or ``None`` while no program store is enabled, inside a trace (an
+    argument is a tracer: the user's ``jit``, ``vmap`` or ``grad``, which a stored program does
+    not differentiate) or where ``fn`` cannot be exported (the caller then jits ``fn`` itself).
 
     ``name`` identifies the program beside the structure and dtypes of ``args``: it must name
     everything else the program depends on (the function, static options, treedefs it closes
     over). Only jaxheli's own source is hashed into the key: code outside jaxheli (a library
-    built on it) puts a hash of its own source in ``name``. ``memo`` (the caller's dict) keeps
-    what was read or written by key, None where ``fn`` could not be exported; without it the
-    store is read on every call.
+    built on it) puts a hash of its own source (:func:`source_hash`) in ``name``. ``memo``
+    (the caller's dict) keeps what was read or written by key, None where ``fn`` could not be
+    exported; without it the store is read on every call.
 
     Args:
       name: what identifies the program beside its arguments (hashable, with a stable
@@ -147,7 +163,7 @@ def stored_program(
       A function of ``*args`` with ``fn``'s results, or ``None``.
     """
     folder = _PROGRAMS
-    if folder is None:
+    if folder is None or _has_tracer(args):
         return None
     leaves, in_tree = jax.tree_util.tree_flatten(args)
     key = _program_key(name, in_tree, leaves)

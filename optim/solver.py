@@ -55,7 +55,7 @@ import numpy as np
 import optax
 from jax.typing import ArrayLike
 
-from jaxheli import stored_program
+from jaxheli import source_hash, stored_program
 from jaxheli.io import atomic_write_bytes, atomic_write_text
 from jaxheli.model import KNOT, Helicopter, with_params
 from jaxheli.validity import point_code, reason_names
@@ -221,8 +221,6 @@ def _hoisted_points_fn(kind_name: str) -> Callable:
 
     def points(heli, flights):
         # the stored program where there is one: a warm start skips tracing the model
-        if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((heli, flights))):
-            return jitted(heli, flights)
         name = ("optim.points", kind_name, _optim_source_hash())
         stored = stored_program(name, raw, (heli, flights), f"the {kind_name} model", memo)
         return (jitted if stored is None else stored)(heli, flights)
@@ -1112,12 +1110,7 @@ _STORED: dict = {}
 @functools.cache
 def _optim_source_hash() -> str:
     # jaxheli hashes only its own source into a stored program's key; the step is optim's too
-    h = hashlib.sha256()
-    root = Path(__file__).resolve().parent
-    for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
+    return source_hash(Path(__file__).resolve().parent)
 
 
 def _stored_name(space, structure, config, hoisted) -> tuple | None:

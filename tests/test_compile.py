@@ -170,6 +170,31 @@ def test_a_stored_program_is_read_back_without_tracing(program_store, heli):
                                + float(heli.rotor.radius), rtol=1e-15)  # fmt: skip
 
 
+def test_stored_program_stays_out_of_traces(program_store, heli):
+    # Inside the user's jit or grad a stored program (which is not differentiated) is not
+    # used: the caller traces its function as usual, and nothing is written.
+    runs, body = _bodies_run()
+    seen = []
+
+    def probe(mass):
+        h = jaxheli.with_params(heli, {"mass.mass": mass})
+        seen.append(_compile.stored_program(("probe",), body, (h, FLIGHT), "probe"))
+        return body(h, FLIGHT)
+
+    grad = jax.grad(probe)(2000.0)
+    assert seen == [None] and not list(program_store.glob("*.jaxexport"))
+    np.testing.assert_allclose(float(grad), 0.5 * 40.0**2, rtol=1e-15)
+    assert _compile.stored_program(("probe",), body, (heli, FLIGHT), "probe") is not None
+
+
+def test_source_hash_follows_the_source(tmp_path):
+    (tmp_path / "a.py").write_text("x = 1\n")
+    before = _compile.source_hash.__wrapped__(tmp_path)
+    assert before == _compile.source_hash.__wrapped__(tmp_path) and len(before) == 16
+    (tmp_path / "a.py").write_text("x = 2\n")
+    assert _compile.source_hash.__wrapped__(tmp_path) != before
+
+
 @pytest.mark.parametrize("damage", ["garbage", "other_version"])
 def test_a_damaged_or_foreign_stored_program_is_rebuilt(program_store, heli, capsys, damage):
     import pickle

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import jaxheli
+from jaxheli import handling
 from jaxheli import responses as jr
 
 HELI = jaxheli.presets.load("generic_hingeless")
@@ -89,13 +90,21 @@ def test_bad_shapes_are_refused():
 
 
 # ----------------------------------------------------------- gradients through the model
+# A pitch autostabiliser B1 = 0.1 (q + theta) (rad per rad/s, rad per rad), stable at both
+# speeds of the fixture, so that the attitude response has an ADS-33 phase bandwidth.
+K_PITCH = jnp.array([[0.0, 0.0, 0.1, 0.1], [0.0, 0.0, 0.0, 0.0]])
+
+
 def _quantities(k, flight):
-    """q at 2 s after a unit B1 step (rad/s per rad), |q/B1| and |a_z/theta0| at 1 rad/s (dB);
-    the model's A, B beside them."""
+    """q at 2 s after a unit B1 step (rad/s per rad), |q/B1| and |a_z/theta0| at 1 rad/s (dB),
+    and of the stabilised pitch attitude response theta/B1 (0.1 s delay) the ADS-33 bandwidth
+    (rad/s) and phase delay (s), each through the trim; the model's A, B beside them."""
     m = jaxheli.longitudinal(jaxheli.with_params(HELI, {"rotor.hub_stiffness": k}), flight)
     y = jr.step_response(m, T2, outputs=("q",))
     mag = jr.magnitude_db(jr.frequency_response(m, W1, outputs=("q", "a_z")))
-    return jnp.stack([y[-1, 0, 0], mag[0, 0, 0], mag[0, 1, 1]]), (m.A, m.B)
+    bw = handling.bandwidth(m.A + m.B @ K_PITCH, m.B[:, 0], jnp.eye(4)[3], delay=0.1)
+    quantities = [y[-1, 0, 0], mag[0, 0, 0], mag[0, 1, 1], bw.omega_bw, bw.tau_p]
+    return jnp.stack(quantities), (m.A, m.B, bw.phase_found)
 
 
 @jax.jit
@@ -125,6 +134,8 @@ def test_gradient_wrt_hub_stiffness_matches_central_differences(at_speed):
     scale = np.maximum(np.abs(f), 1e-3) / float(K0)  # per relative change of the stiffness
     assert np.max(np.abs(g - fd) / scale) < 1e-6, (g, fd)
     assert np.max(np.abs(g) / scale) > 1e-4  # the quantities do depend on the stiffness
+    # the bandwidth is a real crossing (not the grid's edge) and moves with the stiffness
+    assert bool(at_speed[1][2][2]) and np.all(np.abs(g[3:]) / scale[3:] > 1e-4)
 
 
 # ------------------------------------------------------ gradients through a feedback gain
@@ -154,7 +165,7 @@ def _central(fun, K, *args, h=1e-6):
 
 
 def test_gradient_wrt_feedback_gain_matches_central_differences(at_speed):
-    A, B = at_speed[1][2]
+    A, B, _ = at_speed[1][2]
     # pitch-rate and attitude feedback to the cyclic (rad per rad/s, rad per rad)
     K = jnp.array([[0.0, 0.0, 0.2, 0.4], [0.0, -0.005, 0.0, 0.0]])
     f = np.asarray(_loop(K, A, B))

@@ -127,6 +127,25 @@ def parse_positive(text: str, what: str) -> float:
     return v
 
 
+def parse_nonnegative(text: str, what: str) -> float:
+    """A finite float >= 0.
+
+    Args:
+        text: the number as typed.
+        what: the start of the error message.
+
+    Returns:
+        The number.
+
+    Raises:
+        InputError: not a finite number, or negative.
+    """
+    v = parse_number(text, what)
+    if v < 0:
+        raise InputError(f"{what}: {text.strip()!r} must be >= 0")
+    return v
+
+
 def parse_count(text: str, what: str, *, minimum: int = 1, limit: int | None = None) -> int:
     """An integer in ``[minimum, limit]``.
 

@@ -16,14 +16,13 @@ import json
 import sys
 
 from jaxheli.cli._common import (
-    InputError,
     add_flight_options,
     add_helicopter_argument,
     add_speed_option,
     invalid_points_message,
     load_helicopter,
     make_flights,
-    parse_number,
+    parse_nonnegative,
     parse_speeds,
 )
 
@@ -36,13 +35,6 @@ CSV_COLUMNS = (
     "short_term_margin_1_rad_s", "short_term_margin_2_rad_s", "mid_term_margin_1",
     "mid_term_margin_2", "short_term_level", "mid_term_level", "overall_level",
 )  # fmt: skip
-
-
-def _nonnegative(text: str, what: str) -> float:
-    v = parse_number(text, what)
-    if v < 0:
-        raise InputError(f"{what}: {text.strip()!r} must be >= 0 (s)")
-    return v
 
 
 def cmd_hq(args) -> int:
@@ -122,13 +114,13 @@ def register(sub) -> None:
     )
     sp.add_argument(
         "--delay",
-        type=lambda s: _nonnegative(s, "bad --delay"),
+        type=lambda s: parse_nonnegative(s, "bad --delay (s)"),
         default=0.0,
         help="effective time delay in series with the controls, s (default %(default)s)",
     )
     sp.add_argument(
         "--lag",
-        type=lambda s: _nonnegative(s, "bad --lag"),
+        type=lambda s: parse_nonnegative(s, "bad --lag (s)"),
         default=0.0,
         help="first-order actuator lag time constant, s (default %(default)s)",
     )
