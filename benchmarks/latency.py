@@ -12,7 +12,10 @@ numbers right after it; coupled roots of ``uh60a`` at one speed; ``jaxheli locus
 optimise --gains lat``; ``jaxheli demo`` (not with ``--quick``); and the library used eagerly as
 the README shows (``jaxheli.longitudinal`` first and further calls, ``jax.grad`` of the abscissa,
 a 1000-speed ``jit(vmap)``). Then the size of each stage's program (StableHLO and optimised HLO
-operations), where compilation time goes.
+operations), where compilation time goes: the rotor's inflow solve and its implicit-function
+derivative, one evaluation of the loads, the trims, the derivatives, the models, the roots, the
+reverse-mode gradient of the README's abscissa and the forward-mode design Jacobian that the
+demo's objective differentiates.
 
 ``python -m benchmarks.latency [--quick] [--out PATH]`` prints the table and writes JSON (with the
 machine and JAX version) to ``benchmarks/results/latency.json`` (``latency_quick.json``).
@@ -183,6 +186,7 @@ def stage_sizes() -> list[dict]:
     jax.config.update("jax_enable_x64", True)
     import jaxheli
     from jaxheli.model import body_loads
+    from jaxheli.model._inflow import solve_inflow
 
     heli = jaxheli.presets.load("generic_hingeless")
     flight = jaxheli.Flight(speed=40.0)
@@ -193,7 +197,34 @@ def stage_sizes() -> list[dict]:
     def loads(h, f):
         return body_loads(h, f.density, jnp.zeros(3), jnp.zeros(3), jnp.zeros(4))
 
+    def inflow(c):
+        # the main rotor's momentum solve alone: C_T = c0 + c1 lambda at mu 0.2
+        return solve_inflow(c[0], c[1], 0.04 + 0.0 * c[0], c[2])
+
+    def abscissa(k):
+        # the README's usage: reverse mode through trim, derivatives and roots
+        h = jaxheli.with_params(heli, {"rotor.hub_stiffness": k})
+        return jnp.max(jaxheli.roots(jaxheli.longitudinal(h, flight).A).real)
+
+    def design_jacobian(p, speeds):
+        # what the demo's objective differentiates: closed-loop roots at each speed with
+        # respect to hub stiffness, tailplane area and two pitch gains (forward mode)
+        def roots_of(p, v):
+            h = jaxheli.with_params(heli, {"rotor.hub_stiffness": p[0], "tailplane.area": p[1]})
+            m = jaxheli.longitudinal(h, jaxheli.Flight(speed=v))
+            K = jnp.zeros((2, 4)).at[0, 2].set(p[2]).at[0, 3].set(p[3])
+            return jaxheli.roots(m.A + m.B @ K, "closed")
+
+        return jax.vmap(jax.jacfwd(roots_of), in_axes=(None, 0))(p, speeds)
+
+    k0 = jnp.asarray(float(heli.rotor.hub_stiffness))
+    p0 = jnp.array([float(heli.rotor.hub_stiffness), float(heli.tailplane.area), 0.1, 0.1])
+    speeds = jnp.linspace(0.0, 72.0, 8)
+    c0 = jnp.array([0.006, -0.05, 0.01])
+
     stages = {
+        "inflow solve (momentum, one rotor)": (inflow, (c0,)),
+        "its derivative (implicit function)": (jax.jacfwd(inflow), (c0,)),
         "body loads (one evaluation)": (loads, (heli, flight)),
         "symmetric trim": (lambda h, f: jaxheli.trim.plain(h, f, lateral=False), (heli, flight)),
         "full trim": (lambda h, f: jaxheli.trim.plain(h, f), (heli, flight)),
@@ -205,6 +236,8 @@ def stage_sizes() -> list[dict]:
         "coupled model": (jaxheli.coupled.plain, (heli, flight)),
         "4x4 roots, closed": (lambda a: jaxheli.roots(a, "closed"), (jnp.eye(4),)),
         "8x8 roots, LAPACK": (jaxheli.roots, (jnp.eye(8),)),
+        "grad of the abscissa (README usage)": (jax.grad(abscissa), (k0,)),
+        "design Jacobian of the roots, 8 speeds (demo)": (design_jacobian, (p0, speeds)),
     }  # fmt: skip
     rows = []
     for name, (fn, args) in stages.items():
