@@ -112,8 +112,10 @@ def source_hash(folder: str | Path) -> str:
     return h.hexdigest()[:16]
 
 
+@functools.cache
 def _source_hash() -> str:
     # The stored programs are lowered from this source: any edit makes them another key.
+    # Cached without arguments: every stored-program lookup (each eager call) reads it.
     return source_hash(Path(__file__).resolve().parent)
 
 

@@ -11,7 +11,7 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
@@ -121,10 +121,7 @@ def parse_positive(text: str, what: str) -> float:
     Raises:
         InputError: not a finite number, or not positive.
     """
-    v = parse_number(text, what)
-    if v <= 0:
-        raise InputError(f"{what}: {text.strip()!r} must be positive")
-    return v
+    return _parse_bounded(text, what, lambda v: v > 0, "must be positive")
 
 
 def parse_nonnegative(text: str, what: str) -> float:
@@ -140,9 +137,13 @@ def parse_nonnegative(text: str, what: str) -> float:
     Raises:
         InputError: not a finite number, or negative.
     """
+    return _parse_bounded(text, what, lambda v: v >= 0, "must be >= 0")
+
+
+def _parse_bounded(text: str, what: str, ok: Callable[[float], bool], rule: str) -> float:
     v = parse_number(text, what)
-    if v < 0:
-        raise InputError(f"{what}: {text.strip()!r} must be >= 0")
+    if not ok(v):
+        raise InputError(f"{what}: {text.strip()!r} {rule}")
     return v
 
 

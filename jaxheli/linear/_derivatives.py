@@ -124,11 +124,10 @@ def state_and_control_jacobians(
 
     One forward-mode pass carries a tangent for every state and control, so the force model
     is traced and compiled once, not once per group of tangents. Two passes (the states, then
-    the controls) give about the same sweep throughput from a larger program (the coupled
-    model's is half as large again), and the reverse-mode gradient of the longitudinal roots
-    compiles and runs slower with them. Only inside a forward-mode design Jacobian (the
-    optimiser's step) do the two narrower passes run a little faster per step, and they
-    compile no faster there (``benchmarks/latency.py``, its stage table).
+    the controls) build a larger program (the coupled model's is half as large again), and
+    the reverse-mode gradient of the longitudinal roots compiles and runs slower with them;
+    they run a sweep, and the optimiser's forward-mode design Jacobian, up to about a tenth
+    faster per point, and compile no faster (``benchmarks/latency.py``, its stage table).
 
     Args:
         loads: ``loads(states, controls)`` -> 1-D array of ``k`` loads.
