@@ -25,6 +25,7 @@ from jaxheli._solvers import inverse_small, matvec
 from jaxheli.linear._derivatives import BodyDerivatives, body_derivatives, downwash_lag
 from jaxheli.linear._statespace import StateOutput
 from jaxheli.linear._trim import Trim, trim
+from jaxheli.linear._trimmed import trimmed_body_derivatives
 from jaxheli.model._flap_dynamics import FLAP_STATES, body_loads_with_flapping
 from jaxheli.model._flight import Flight
 from jaxheli.model._forces import assemble_loads
@@ -172,8 +173,10 @@ def coupled(
         return coupled_with_inflow(heli, flight, trim_state, heading=heading)
     if flapping:
         return coupled_with_flapping(heli, flight, trim_state, heading=heading)
-    t = trim(heli, flight) if trim_state is None else trim_state
-    d = body_derivatives(heli, flight, t)
+    if trim_state is None:
+        t, d = trimmed_body_derivatives(heli, flight)
+    else:
+        t, d = trim_state, body_derivatives(heli, flight, trim_state)
     A, B = coupled_matrices(d, t.pitch_attitude, t.roll_attitude, heading)
     return CoupledModel(A, B, t, d, heading)
 

@@ -640,6 +640,15 @@ def body_derivatives(
 
     dtype = jnp.result_type(float, trim_state.alpha)
     J_states, J_inputs = state_and_control_jacobians(loads, 7, 4, dtype)
+    return _body_from_jacobians(J_states, J_inputs, heli, flight, trim_state)
+
+
+def _body_from_jacobians(J_states, J_inputs, heli, flight, trim_state) -> BodyDerivatives:
+    """:class:`BodyDerivatives` from the Jacobians of the body loads ``(force (3), moment (3),
+    rotor induced velocity)`` with respect to ``(u, v, w, p, q, r, dv_i at the tailplane)``
+    (``J_states``, 7x7) and the controls ``(theta0, A1, B1, theta_t)`` (``J_inputs``, 7x4)."""
+    R = pitch_rotation(trim_state.alpha)
+    vel0 = matvec(R, jnp.stack([flight.speed, 0.0 * flight.speed, 0.0 * flight.speed]))
     Jz = jnp.concatenate([J_states[:6, :6], J_inputs[:6]], axis=1)
     # Mwdot in flight-path axes: the pitching moment is the same in body and wind axes (the
     # rotation is about y); a wind-axis w is the body velocity R @ (0, 0, 1).

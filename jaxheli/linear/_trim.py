@@ -254,6 +254,24 @@ def initial_guess(heli: Helicopter, flight: Flight) -> jax.Array:
     return jnp.stack([theta0, B1, alpha, 0.0 * mu, theta_t, phi])
 
 
+def require_tail_rotor(heli: Helicopter) -> None:
+    """Raise where the full trim is asked of a helicopter without a tail rotor.
+
+    Args:
+        heli: the helicopter.
+
+    Raises:
+        ValueError: ``heli.tail_rotor`` is absent (nothing would balance the main rotor's
+            torque).
+    """
+    if heli.tail_rotor.absent:
+        raise ValueError(
+            f"{heli.name}: the full trim balances the main rotor's torque with the tail rotor, "
+            "and [tail_rotor] is absent; use the longitudinal trim (lateral=False) or describe "
+            "the tail rotor"
+        )
+
+
 def trim(heli: Helicopter, flight: Flight, *, lateral: bool = True) -> Trim:
     """Trim ``heli`` in ``flight``; differentiable in every leaf of both (implicit function).
 
@@ -278,12 +296,8 @@ def trim(heli: Helicopter, flight: Flight, *, lateral: bool = True) -> Trim:
         ValueError: the full trim of a helicopter whose tail rotor is absent (nothing would
             balance the main rotor's torque).
     """
-    if lateral and heli.tail_rotor.absent:
-        raise ValueError(
-            f"{heli.name}: the full trim balances the main rotor's torque with the tail rotor, "
-            "and [tail_rotor] is absent; use the longitudinal trim (lateral=False) or describe "
-            "the tail rotor"
-        )
+    if lateral:
+        require_tail_rotor(heli)
     x0 = initial_guess(heli, flight)
     if not lateral:
         x0 = x0[:3]

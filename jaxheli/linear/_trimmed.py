@@ -1,17 +1,24 @@
-"""The symmetric trim and the longitudinal derivatives in one Newton loop, for single points.
+"""The trims and the derivatives about them in one Newton loop, for single points.
 
 The trim (:func:`jaxheli.linear._trim.trim`) takes Newton steps whose Jacobian is a
-forward-mode pass through the force model, and the derivatives
-(:func:`jaxheli.linear._derivatives.derivatives`) are a second forward-mode pass at the
-solution. Compiled, each pass is a copy of the force model's code, and XLA's compilation time
-grows with the code. Here one pass carries the tangents of both, the three trim unknowns
-``(theta0, B1, alpha)`` and the states ``(u, w, q, dv_i at the tailplane)``; the loop takes
-the trim's Newton steps (the same steps, from the same start, to the same stop) and evaluates
-the pass once more at the solution, without a step. The derivatives are the columns of that
-last Jacobian (those of ``theta0`` and ``B1`` are the control derivatives), so the program
-holds one copy of the force model, not two.
+forward-mode pass through the force model, and the derivatives (:func:`jaxheli.derivatives`,
+:func:`jaxheli.body_derivatives`) are a second forward-mode pass at the solution. Compiled,
+each pass is a copy of the force model's code, and XLA's compilation time grows with the code.
+Here one pass carries the tangents of both: the trim unknowns and the states of the
+derivatives. The loop takes the trim's Newton steps (the same steps, from the same start, to
+the same stop) and evaluates the pass once more at the solution, without a step. The
+derivatives are the columns of that last Jacobian (the trim unknowns that are controls give
+the control derivatives), so the program holds one copy of the force model, not two.
 
-That program compiles faster but runs slower: every Newton step carries all seven tangents.
+Two such loops:
+
+* the symmetric trim ``(theta0, B1, alpha)`` with the longitudinal derivatives (wind-axis
+  states ``u, w, q`` and ``dv_i`` at the tailplane): :func:`trimmed_derivatives`;
+* the full trim ``(theta0, B1, alpha, A1, theta_t, bank)`` with the body-axis derivatives
+  (body velocities, rates and ``dv_i`` at the tailplane; the residual is the body loads
+  rotated into wind axes): :func:`trimmed_body_derivatives`.
+
+That program compiles faster but runs slower: every Newton step carries all the tangents.
 A batched program runs the steps for many points, where the two passes are faster. So the loop
 serves the program of an eager call of a public function (a single point: the README's usage,
 the command line; :func:`jaxheli._compile.tracing_single_point`), and everything else (the
@@ -28,11 +35,14 @@ import jax
 import jax.numpy as jnp
 
 from jaxheli._compile import tracing_single_point
-from jaxheli._solvers import polish_threshold, solve_small
+from jaxheli._solvers import matvec, polish_threshold, solve_small
 from jaxheli.linear._derivatives import (
+    BodyDerivatives,
     LongitudinalDerivatives,
+    _body_from_jacobians,
     _longitudinal_from_jacobian,
     _symmetric_derivatives,
+    body_derivatives,
 )
 from jaxheli.linear._trim import (
     TRIM_ITERATIONS,
@@ -41,11 +51,13 @@ from jaxheli.linear._trim import (
     _balance,
     _controls,
     initial_guess,
+    require_tail_rotor,
     trim,
     trim_state_at,
 )
 from jaxheli.model._flight import Flight
-from jaxheli.model._forces import wind_loads
+from jaxheli.model._forces import body_loads, wind_loads
+from jaxheli.model._frames import pitch_rotation, rotate_y
 from jaxheli.model._helicopter import Helicopter
 
 
@@ -54,10 +66,39 @@ def _two_passes(heli: Helicopter, flight: Flight) -> tuple[Trim, LongitudinalDer
     return t, _symmetric_derivatives(heli, flight, t)
 
 
+def _newton_with_tangents(x0: jax.Array, loads, n_states: int):
+    """The trim's Newton steps on the first ``len(x0)`` rows of ``loads(x, states)`` (the
+    scaled residual; the rows after it are loads to differentiate), then one more evaluation
+    at the point reached, without a step: ``(x, loads, d loads/d x, d loads/d states, aux)``
+    there, the Jacobians from the forward pass of the steps, at zero states. ``loads`` returns
+    ``(rows, (rows, aux))``."""
+    n = x0.shape[0]
+    polish = polish_threshold(x0.dtype, TRIM_RESIDUAL_SCALE)  # where the trim's steps stop
+    states0 = jnp.zeros(n_states, x0.dtype)
+
+    def evaluate(x):
+        (J_x, J_states), (out, aux) = jax.jacfwd(loads, argnums=(0, 1), has_aux=True)(x, states0)
+        return out, J_x, J_states, aux
+
+    def step(state):
+        i, x, polished, _, _ = state
+        out, J_x, J_states, aux = evaluate(x)
+        r = out[:n]
+        # newton_solve's steps: at most TRIM_ITERATIONS, the last one from a residual below
+        # the polish threshold; then one more evaluation at the point reached, without a step
+        stop = polished | (i >= TRIM_ITERATIONS)
+        x_next = jnp.where(stop, x, x - solve_small(J_x[:n], r))
+        return i + 1, x_next, jnp.max(jnp.abs(r)) <= polish, stop, (out, J_x, J_states, aux)
+
+    shapes = jax.eval_shape(evaluate, x0)
+    first = jax.tree.map(lambda a: jnp.zeros(a.shape, a.dtype), shapes)
+    state = (0, x0, jnp.array(False), jnp.array(False), first)
+    _, x, _, _, (out, J_x, J_states, aux) = jax.lax.while_loop(lambda s: ~s[3], step, state)
+    return x, out, J_x, J_states, aux
+
+
 def _one_loop(heli: Helicopter, flight: Flight) -> tuple[Trim, LongitudinalDerivatives]:
     x0 = jax.lax.stop_gradient(initial_guess(heli, flight)[:3])
-    polish = polish_threshold(x0.dtype, TRIM_RESIDUAL_SCALE)  # where the trim's steps stop
-    states0 = jnp.zeros(4, x0.dtype)
 
     def loads(x, states):
         # trim residual (3) and the wind-axes (X, Z, M, v_i) of the derivatives (4)
@@ -74,24 +115,7 @@ def _one_loop(heli: Helicopter, flight: Flight) -> tuple[Trim, LongitudinalDeriv
         )
         return out, (out, rl)
 
-    def evaluate(x):
-        (J_x, J_states), (out, rl) = jax.jacfwd(loads, argnums=(0, 1), has_aux=True)(x, states0)
-        return out, J_x, J_states, rl
-
-    def step(state):
-        i, x, polished, _, _ = state
-        out, J_x, J_states, rl = evaluate(x)
-        r = out[:3]
-        # newton_solve's steps: at most TRIM_ITERATIONS, the last one from a residual below
-        # the polish threshold; then one more evaluation at the point reached, without a step
-        stop = polished | (i >= TRIM_ITERATIONS)
-        x_next = jnp.where(stop, x, x - solve_small(J_x[:3], r))
-        return i + 1, x_next, jnp.max(jnp.abs(r)) <= polish, stop, (out, J_x, J_states, rl)
-
-    shapes = jax.eval_shape(evaluate, x0)
-    first = jax.tree.map(lambda a: jnp.zeros(a.shape, a.dtype), shapes)
-    state = (0, x0, jnp.array(False), jnp.array(False), first)
-    _, x, _, _, (out, J_x, J_states, rl) = jax.lax.while_loop(lambda s: ~s[3], step, state)
+    x, out, J_x, J_states, rl = _newton_with_tangents(x0, loads, 4)
     t = trim_state_at(x, heli, flight, rl, jnp.max(jnp.abs(out[:3])), lateral=False)
     # columns (u, w, q, B1, theta0, dv_i at the tailplane) of the loads' rows
     J = jnp.concatenate([J_states[3:, :3], J_x[3:, 1:2], J_x[3:, 0:1], J_states[3:, 3:]], axis=1)
@@ -104,6 +128,42 @@ def _fused_jvp_rule(primals, tangents):
 
 _fused = jax.custom_jvp(_one_loop)
 _fused.defjvp(_fused_jvp_rule)
+
+
+def _two_passes_body(heli: Helicopter, flight: Flight) -> tuple[Trim, BodyDerivatives]:
+    t = trim(heli, flight)
+    return t, body_derivatives(heli, flight, t)
+
+
+def _one_loop_body(heli: Helicopter, flight: Flight) -> tuple[Trim, BodyDerivatives]:
+    x0 = jax.lax.stop_gradient(initial_guess(heli, flight))
+
+    def loads(x, states):
+        # full-trim residual (6, wind axes) and the body loads of the derivatives (force,
+        # moment, v_i) at the body velocity and rate increments and dv_i at the tailplane
+        vel0 = matvec(pitch_rotation(x[2]), jnp.stack([flight.speed, 0.0 * x[2], 0.0 * x[2]]))
+        vel, omega = vel0 + states[0:3], states[3:6]
+        b = body_loads(heli, flight.density, vel, omega, _controls(x), states[6])
+        ca, sa = jnp.cos(x[2]), jnp.sin(x[2])
+        force, moment = rotate_y(ca, sa, b.force), rotate_y(ca, sa, b.moment)
+        v_i = b.rotor.lambda_i * heli.rotor.omega * heli.rotor.radius
+        residual = _balance(x, heli, flight, force, moment)
+        out = jnp.concatenate([residual, b.force, b.moment, v_i[None]])
+        return out, (out, b.rotor)
+
+    x, out, J_x, J_states, rl = _newton_with_tangents(x0, loads, 7)
+    t = trim_state_at(x, heli, flight, rl, jnp.max(jnp.abs(out[:6])), lateral=True)
+    # the controls (theta0, A1, B1, theta_t) are the trim unknowns x[0], x[3], x[1], x[4]
+    J_inputs = J_x[6:, jnp.array([0, 3, 1, 4])]
+    return t, _body_from_jacobians(J_states[6:], J_inputs, heli, flight, t)
+
+
+def _fused_body_jvp_rule(primals, tangents):
+    return jax.jvp(_two_passes_body, primals, tangents)
+
+
+_fused_body = jax.custom_jvp(_one_loop_body)
+_fused_body.defjvp(_fused_body_jvp_rule)
 
 
 def trimmed_derivatives(heli: Helicopter, flight: Flight) -> tuple[Trim, LongitudinalDerivatives]:
@@ -124,3 +184,25 @@ def trimmed_derivatives(heli: Helicopter, flight: Flight) -> tuple[Trim, Longitu
     if tracing_single_point():
         return _fused(heli, flight)
     return _two_passes(heli, flight)
+
+
+def trimmed_body_derivatives(heli: Helicopter, flight: Flight) -> tuple[Trim, BodyDerivatives]:
+    """The full trim of ``heli`` in ``flight`` and the body-axis derivatives about it:
+    ``trim(heli, flight)`` and ``body_derivatives`` about it; one Newton loop in the program
+    of an eager call (a single point), the two passes elsewhere (module notes).
+
+    Args:
+        heli: the helicopter.
+        flight: the flight condition.
+
+    Returns:
+        ``(trim, derivatives)`` as :func:`jaxheli.trim` and :func:`jaxheli.body_derivatives`
+        give them.
+
+    Raises:
+        ValueError: from :func:`jaxheli.trim` (a helicopter without a tail rotor).
+    """
+    if tracing_single_point():
+        require_tail_rotor(heli)
+        return _fused_body(heli, flight)
+    return _two_passes_body(heli, flight)
