@@ -50,3 +50,26 @@ def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
     rc = cli.main(list(argv))
     out, err = capsys.readouterr()
     return rc, out, err
+
+
+def assert_same_fields(one, two) -> None:
+    """Two tuples of NamedTuples (a trim and its derivatives) field by field: equal flags,
+    values within 1e-12 relative, and residuals both at the rounding floor (below 1e-12)."""
+    for part_one, part_two in zip(one, two, strict=True):
+        for field in part_one._fields:
+            a, b = np.asarray(getattr(part_one, field)), np.asarray(getattr(part_two, field))
+            if field == "residual":
+                # the rounding floor of the balance, from another program's arithmetic
+                assert a < 1e-12 and b < 1e-12, (field, a, b)
+            elif a.dtype == bool:
+                np.testing.assert_array_equal(a, b, err_msg=field)
+            else:
+                np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max(),
+                                           err_msg=field)  # fmt: skip
+
+
+def while_loop_count(fn, *args) -> int:
+    """How many while loops the jaxpr of ``fn(*args)`` holds (nested ones included)."""
+    import jax
+
+    return str(jax.make_jaxpr(fn)(*args)).count("while[")

@@ -1,8 +1,7 @@
-"""The trims and their derivatives in one Newton loop (single points) against the two passes
-(the trim, then the derivatives) that batched and differentiated programs run: the symmetric
-trim with the longitudinal derivatives, and the full trim with the body-axis derivatives; the
-same numbers, the same convergence, and the two passes chosen under vmap and
-differentiation."""
+"""The symmetric trim and the longitudinal derivatives in one Newton loop (single points)
+against the two passes (the trim, then the derivatives) that batched and differentiated
+programs run: the same numbers, the same convergence, and the two passes chosen under vmap
+and differentiation. The full trim's loops: test_trimmed_full.py."""
 
 from __future__ import annotations
 
@@ -10,6 +9,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _helpers import assert_same_fields, while_loop_count
 
 import jaxheli
 from jaxheli import pytree
@@ -21,18 +21,9 @@ jax.config.update("jax_enable_x64", True)
 CASES = [("bo105", "uniform", (0.0, 20.0, 60.0)), ("lynx", "pitt_peters", (20.0,))]
 
 
-# the full trim and the body-axis derivatives: one structure (each is a large program)
-BODY_CASES = [("bo105", "uniform", (0.0, 20.0, 60.0))]
-
-
 @pytest.fixture(scope="module")
 def programs():
     return jax.jit(_trimmed._one_loop), jax.jit(_trimmed._two_passes)
-
-
-@pytest.fixture(scope="module")
-def body_programs():
-    return jax.jit(_trimmed._one_loop_body), jax.jit(_trimmed._two_passes_body)
 
 
 def _heli(name, inflow):
@@ -42,39 +33,13 @@ def _heli(name, inflow):
     return heli
 
 
-def _assert_same(one, two):
-    for part_one, part_two in zip(one, two, strict=True):
-        for field in part_one._fields:
-            a, b = np.asarray(getattr(part_one, field)), np.asarray(getattr(part_two, field))
-            if field == "residual":
-                # the rounding floor of the balance, from another program's arithmetic
-                assert a < 1e-12 and b < 1e-12, (field, a, b)
-            elif a.dtype == bool:
-                np.testing.assert_array_equal(a, b, err_msg=field)
-            else:
-                np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max(),
-                                           err_msg=field)  # fmt: skip
-
-
 @pytest.mark.parametrize(("name", "inflow", "speeds"), CASES)
 def test_one_loop_gives_the_two_passes_numbers(programs, name, inflow, speeds):
     one_loop, two_passes = programs
     heli = _heli(name, inflow)
     for speed in speeds:
         flight = jaxheli.Flight(speed=speed)
-        _assert_same(one_loop(heli, flight), two_passes(heli, flight))
-
-
-@pytest.mark.parametrize(("name", "inflow", "speeds"), BODY_CASES)
-def test_one_loop_gives_the_two_passes_body_derivatives(body_programs, name, inflow, speeds):
-    one_loop, two_passes = body_programs
-    heli = _heli(name, inflow)
-    for speed in speeds:
-        flight = jaxheli.Flight(speed=speed)
-        one, two = one_loop(heli, flight), two_passes(heli, flight)
-        _assert_same(one, two)
-        assert bool(one[0].converged)
-        assert float(jnp.abs(one[1].Nr)) > 0.0  # a filled table, not zeros on both sides
+        assert_same_fields(one_loop(heli, flight), two_passes(heli, flight))
 
 
 def test_a_trim_that_does_not_converge_says_so_in_both(monkeypatch):
@@ -88,9 +53,7 @@ def test_a_trim_that_does_not_converge_says_so_in_both(monkeypatch):
         monkeypatch.setattr(module, "TRIM_ITERATIONS", 1)
         monkeypatch.setattr(module, "initial_guess", lambda h, f: 1.5 * far(h, f))
     # (new functions: JAX keeps the traces of the module's own, made with the constants)
-    pairs = ((_trimmed._one_loop, _trimmed._two_passes),
-             (_trimmed._one_loop_body, _trimmed._two_passes_body))  # fmt: skip
-    for one_loop, two_passes in pairs:
+    for one_loop, two_passes in [(_trimmed._one_loop, _trimmed._two_passes)]:
         a = jax.jit(lambda h, f, fn=one_loop: fn(h, f))(heli, flight)
         b = jax.jit(lambda h, f, fn=two_passes: fn(h, f))(heli, flight)
         assert not bool(a[0].converged) and not bool(b[0].converged)
@@ -99,20 +62,16 @@ def test_a_trim_that_does_not_converge_says_so_in_both(monkeypatch):
         assert float(a[0].residual) > 1e-6
 
 
-def _loop_count(fn, *args) -> int:
-    return str(jax.make_jaxpr(fn)(*args)).count("while[")
-
-
 def test_an_eager_call_runs_one_loop_and_everything_else_the_two_passes():
     heli = jaxheli.presets.load("generic_hingeless")
     flight = jaxheli.Flight(speed=30.0)
-    eager = _loop_count(jaxheli.longitudinal.jitted, heli, flight)
-    users_jit = _loop_count(lambda h, f: jaxheli.longitudinal(h, f), heli, flight)
+    eager = while_loop_count(jaxheli.longitudinal.jitted, heli, flight)
+    users_jit = while_loop_count(lambda h, f: jaxheli.longitudinal(h, f), heli, flight)
     speeds = jnp.array([0.0, 30.0, 60.0])
-    users_vmap = _loop_count(
+    users_vmap = while_loop_count(
         jax.vmap(lambda v: jaxheli.longitudinal(heli, jaxheli.Flight(speed=v))), speeds
     )
-    two_passes = _loop_count(_trimmed._two_passes, heli, flight)
+    two_passes = while_loop_count(_trimmed._two_passes, heli, flight)
     assert eager < users_jit and users_jit >= two_passes and users_vmap >= two_passes
     # and the eager program gives the user's program's numbers
     a = jaxheli.longitudinal(heli, flight)
@@ -120,33 +79,6 @@ def test_an_eager_call_runs_one_loop_and_everything_else_the_two_passes():
     for x, y in ((a.A, b.A), (a.B, b.B), (a.derivatives.Mq, b.derivatives.Mq)):
         y = np.asarray(y)
         np.testing.assert_allclose(np.asarray(x), y, rtol=1e-12, atol=1e-12 * np.abs(y).max())
-
-
-def test_an_eager_coupled_model_runs_one_loop_and_the_users_jit_two_passes():
-    heli = jaxheli.presets.load("bo105")
-    flight = jaxheli.Flight(speed=30.0)
-    eager = _loop_count(jaxheli.coupled.jitted, heli, flight)
-    users_jit = _loop_count(lambda h, f: jaxheli.coupled(h, f), heli, flight)
-    assert eager < users_jit and users_jit >= _loop_count(_trimmed._two_passes_body, heli, flight)
-    tail_less = pytree.replace(heli, tail_rotor=pytree.replace(heli.tail_rotor, absent=True))
-    with pytest.raises(ValueError, match="tail_rotor"):
-        jaxheli.coupled(tail_less, flight)
-
-
-def test_the_body_loops_derivative_is_that_of_the_two_passes(body_programs):
-    one_loop, _ = body_programs
-    heli = jaxheli.presets.load("bo105")  # the structure the fixture's programs have
-    flight = jaxheli.Flight(speed=30.0)
-
-    def lu(k, fn):  # the hingeless hub's speed-to-rolling-moment derivative
-        return fn(jaxheli.with_params(heli, {"rotor.hub_stiffness": k}), flight)[1].Lu
-
-    k = jnp.asarray(float(heli.rotor.hub_stiffness) + 5.0e4)
-    _, g = jax.jit(lambda k: jax.jvp(lambda k: lu(k, _trimmed._fused_body), (k,), (1.0,)))(k)
-    h = 1e-4 * float(k)
-    fd = (lu(k + h, one_loop) - lu(k - h, one_loop)) / (2 * h)
-    assert abs(float(g)) > 1e-12
-    np.testing.assert_allclose(float(g), float(fd), rtol=1e-6)
 
 
 def test_the_loops_derivative_is_that_of_the_two_passes(programs):

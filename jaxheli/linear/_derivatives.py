@@ -24,6 +24,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from jaxheli._compile import tracing_single_point
 from jaxheli._solvers import matvec
 from jaxheli.linear._trim import Trim, trim
 from jaxheli.model._flight import Flight
@@ -163,6 +164,10 @@ def derivatives(
         ValueError: from :func:`trim` when it is solved here (see there).
     """
     if trim_state is None:
+        if tracing_single_point():  # an eager call's program: the trim's Newton loop does both
+            from jaxheli.linear._trimmed import trimmed_derivatives  # (which builds on this)
+
+            return trimmed_derivatives(heli, flight)[1]
         return _symmetric_derivatives(heli, flight, trim(heli, flight, lateral=False))
     return _derivatives(heli, flight, trim_state, symmetric=False)
 
@@ -383,6 +388,10 @@ def lateral_derivatives(
         ValueError: from :func:`trim` when it is solved here (see there).
     """
     if trim_state is None:
+        if tracing_single_point():  # an eager call's program: the trim's Newton loop does both
+            from jaxheli.linear._trimmed import trimmed_lateral_derivatives
+
+            return trimmed_lateral_derivatives(heli, flight)[1]
         trim_state = trim(heli, flight)
     controls = trim_state.controls
 
@@ -396,6 +405,12 @@ def lateral_derivatives(
 
     dtype = jnp.result_type(float, trim_state.alpha)
     J = jnp.concatenate(state_and_control_jacobians(loads, 3, 2, dtype), axis=1)
+    return _lateral_from_jacobian(J, heli, trim_state)
+
+
+def _lateral_from_jacobian(J, heli, trim_state) -> LateralDerivatives:
+    """:class:`LateralDerivatives` from the Jacobian of the wind-axis loads ``(Y, L, N)``
+    with respect to ``(v, p, r, A1, theta_t)`` (3x5)."""
     Ixx, _, Izz, Ixz = wind_axes_inertia(heli, trim_state.alpha)
     m = heli.mass.mass
     Y, L, N = J[0] / m, J[1] / Ixx, J[2] / Izz
@@ -622,6 +637,10 @@ def body_derivatives(
         ValueError: from :func:`trim` when it is solved here (see there).
     """
     if trim_state is None:
+        if tracing_single_point():  # an eager call's program: the trim's Newton loop does both
+            from jaxheli.linear._trimmed import trimmed_body_derivatives
+
+            return trimmed_body_derivatives(heli, flight)[1]
         trim_state = trim(heli, flight)
     R = pitch_rotation(trim_state.alpha)
     vel0 = matvec(R, jnp.stack([flight.speed, 0.0 * flight.speed, 0.0 * flight.speed]))

@@ -27,8 +27,8 @@ from jaxheli.linear._derivatives import (
     lateral_nondimensional,
     nondimensional,
 )
-from jaxheli.linear._trim import Trim, trim
-from jaxheli.linear._trimmed import trimmed_derivatives
+from jaxheli.linear._trim import Trim
+from jaxheli.linear._trimmed import trimmed_derivatives, trimmed_lateral_derivatives
 from jaxheli.model._flight import Flight
 from jaxheli.model._helicopter import G, Helicopter
 
@@ -377,8 +377,10 @@ def lateral(
     Raises:
         ValueError: from :func:`trim` when it is solved here (see there).
     """
-    t = trim(heli, flight) if trim_state is None else trim_state
-    d = lateral_derivatives(heli, flight, t)
+    if trim_state is None:
+        t, d = trimmed_lateral_derivatives(heli, flight)
+    else:
+        t, d = trim_state, lateral_derivatives(heli, flight, trim_state)
     nd = lateral_nondimensional(d, heli, flight)
     A, B = lateral_matrices(d, flight, t.bank_angle, heading)
     A_hat, B_hat = lateral_nondimensional_matrices(nd, flight, t.bank_angle, heading)

@@ -16,7 +16,9 @@ Two such loops:
   states ``u, w, q`` and ``dv_i`` at the tailplane): :func:`trimmed_derivatives`;
 * the full trim ``(theta0, B1, alpha, A1, theta_t, bank)`` with the body-axis derivatives
   (body velocities, rates and ``dv_i`` at the tailplane; the residual is the body loads
-  rotated into wind axes): :func:`trimmed_body_derivatives`.
+  rotated into wind axes): :func:`trimmed_body_derivatives`;
+* the full trim with the lateral derivatives (wind-axis states ``v, p, r``):
+  :func:`trimmed_lateral_derivatives`.
 
 That program compiles faster but runs slower: every Newton step carries all the tangents.
 A batched program runs the steps for many points, where the two passes are faster. So the loop
@@ -38,11 +40,14 @@ from jaxheli._compile import tracing_single_point
 from jaxheli._solvers import matvec, polish_threshold, solve_small
 from jaxheli.linear._derivatives import (
     BodyDerivatives,
+    LateralDerivatives,
     LongitudinalDerivatives,
     _body_from_jacobians,
+    _lateral_from_jacobian,
     _longitudinal_from_jacobian,
     _symmetric_derivatives,
     body_derivatives,
+    lateral_derivatives,
 )
 from jaxheli.linear._trim import (
     TRIM_ITERATIONS,
@@ -166,6 +171,38 @@ _fused_body = jax.custom_jvp(_one_loop_body)
 _fused_body.defjvp(_fused_body_jvp_rule)
 
 
+def _two_passes_lateral(heli: Helicopter, flight: Flight) -> tuple[Trim, LateralDerivatives]:
+    t = trim(heli, flight)
+    return t, lateral_derivatives(heli, flight, t)
+
+
+def _one_loop_lateral(heli: Helicopter, flight: Flight) -> tuple[Trim, LateralDerivatives]:
+    x0 = jax.lax.stop_gradient(initial_guess(heli, flight))
+
+    def loads(x, states):
+        # full-trim residual (6) and the wind-axes (Y, L, N) at the increments (v, p, r)
+        zero = jnp.zeros_like(states[0])
+        dx = jnp.stack([zero, states[0], zero, states[1], zero, states[2]])
+        force, moment, rl, _ = wind_loads(heli, flight, x[2], _controls(x), dx)
+        residual = _balance(x, heli, flight, force, moment)
+        out = jnp.concatenate([residual, jnp.stack([force[1], moment[0], moment[2]])])
+        return out, (out, rl)
+
+    x, out, J_x, J_states, rl = _newton_with_tangents(x0, loads, 3)
+    t = trim_state_at(x, heli, flight, rl, jnp.max(jnp.abs(out[:6])), lateral=True)
+    # columns (v, p, r, A1, theta_t): the lateral controls are the trim unknowns x[3], x[4]
+    J = jnp.concatenate([J_states[6:], J_x[6:, 3:5]], axis=1)
+    return t, _lateral_from_jacobian(J, heli, t)
+
+
+def _fused_lateral_jvp_rule(primals, tangents):
+    return jax.jvp(_two_passes_lateral, primals, tangents)
+
+
+_fused_lateral = jax.custom_jvp(_one_loop_lateral)
+_fused_lateral.defjvp(_fused_lateral_jvp_rule)
+
+
 def trimmed_derivatives(heli: Helicopter, flight: Flight) -> tuple[Trim, LongitudinalDerivatives]:
     """The symmetric trim of ``heli`` in ``flight`` and the longitudinal derivatives about it:
     ``trim(heli, flight, lateral=False)`` and ``derivatives`` about it; one Newton loop in the
@@ -206,3 +243,27 @@ def trimmed_body_derivatives(heli: Helicopter, flight: Flight) -> tuple[Trim, Bo
         require_tail_rotor(heli)
         return _fused_body(heli, flight)
     return _two_passes_body(heli, flight)
+
+
+def trimmed_lateral_derivatives(
+    heli: Helicopter, flight: Flight
+) -> tuple[Trim, LateralDerivatives]:
+    """The full trim of ``heli`` in ``flight`` and the lateral derivatives about it:
+    ``trim(heli, flight)`` and ``lateral_derivatives`` about it; one Newton loop in the
+    program of an eager call (a single point), the two passes elsewhere (module notes).
+
+    Args:
+        heli: the helicopter.
+        flight: the flight condition.
+
+    Returns:
+        ``(trim, derivatives)`` as :func:`jaxheli.trim` and
+        :func:`jaxheli.lateral_derivatives` give them.
+
+    Raises:
+        ValueError: from :func:`jaxheli.trim` (a helicopter without a tail rotor).
+    """
+    if tracing_single_point():
+        require_tail_rotor(heli)
+        return _fused_lateral(heli, flight)
+    return _two_passes_lateral(heli, flight)
