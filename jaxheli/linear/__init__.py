@@ -3,6 +3,7 @@ the force model), and the longitudinal, lateral and coupled state-space models (
 MODEL.md 2-3, 6)."""
 
 from jaxheli._compile import self_compiling
+from jaxheli.linear import _trimmed
 from jaxheli.linear._coupled import COUPLED_INPUTS as COUPLED_INPUTS
 from jaxheli.linear._coupled import COUPLED_STATES as COUPLED_STATES
 from jaxheli.linear._coupled import INFLOW_STATES as INFLOW_STATES
@@ -71,9 +72,15 @@ from jaxheli.linear._trim import trim_tolerance as trim_tolerance
 # (jaxheli._compile); op-by-op dispatch of the trim's Newton iterations would take seconds a
 # call. Inside the user's own jit/vmap/grad they compose as any jitted function.
 trim = self_compiling(trim, static_argnames=("lateral",))
-derivatives = self_compiling(derivatives)
-lateral_derivatives = self_compiling(lateral_derivatives)
-body_derivatives = self_compiling(body_derivatives)
+# Without a given trim, an eager call's program trims and differentiates in one Newton loop
+# (jaxheli.linear._trimmed: half the program to compile); elsewhere the two passes.
+_loop = _trimmed.loop_for_its_own_trim
+derivatives = self_compiling(_loop(derivatives, _trimmed.trimmed_derivatives))
+lateral_derivatives = self_compiling(
+    _loop(lateral_derivatives, _trimmed.trimmed_lateral_derivatives)
+)
+body_derivatives = self_compiling(_loop(body_derivatives, _trimmed.trimmed_body_derivatives))
+del _loop
 longitudinal = self_compiling(longitudinal)
 lateral = self_compiling(lateral, static_argnames=("heading",))
 coupled = self_compiling(coupled, static_argnames=("heading", "flapping", "dynamic_inflow"))

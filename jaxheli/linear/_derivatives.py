@@ -24,7 +24,6 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxheli._compile import tracing_single_point
 from jaxheli._solvers import matvec
 from jaxheli.linear._trim import Trim, trim
 from jaxheli.model._flight import Flight
@@ -164,10 +163,6 @@ def derivatives(
         ValueError: from :func:`trim` when it is solved here (see there).
     """
     if trim_state is None:
-        if tracing_single_point():  # an eager call's program: the trim's Newton loop does both
-            from jaxheli.linear._trimmed import trimmed_derivatives  # (which builds on this)
-
-            return trimmed_derivatives(heli, flight)[1]
         return _symmetric_derivatives(heli, flight, trim(heli, flight, lateral=False))
     return _derivatives(heli, flight, trim_state, symmetric=False)
 
@@ -388,10 +383,6 @@ def lateral_derivatives(
         ValueError: from :func:`trim` when it is solved here (see there).
     """
     if trim_state is None:
-        if tracing_single_point():  # an eager call's program: the trim's Newton loop does both
-            from jaxheli.linear._trimmed import trimmed_lateral_derivatives
-
-            return trimmed_lateral_derivatives(heli, flight)[1]
         trim_state = trim(heli, flight)
     controls = trim_state.controls
 
@@ -637,10 +628,6 @@ def body_derivatives(
         ValueError: from :func:`trim` when it is solved here (see there).
     """
     if trim_state is None:
-        if tracing_single_point():  # an eager call's program: the trim's Newton loop does both
-            from jaxheli.linear._trimmed import trimmed_body_derivatives
-
-            return trimmed_body_derivatives(heli, flight)[1]
         trim_state = trim(heli, flight)
     R = pitch_rotation(trim_state.alpha)
     vel0 = matvec(R, jnp.stack([flight.speed, 0.0 * flight.speed, 0.0 * flight.speed]))

@@ -33,6 +33,9 @@ The two give the same numbers to rounding.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+
 import jax
 import jax.numpy as jnp
 
@@ -267,3 +270,28 @@ def trimmed_lateral_derivatives(
         require_tail_rotor(heli)
         return _fused_lateral(heli, flight)
     return _two_passes_lateral(heli, flight)
+
+
+def loop_for_its_own_trim[D](
+    fn: Callable[..., D], trimmed: Callable[[Helicopter, Flight], tuple[Trim, D]]
+) -> Callable[..., D]:
+    """``fn(heli, flight, trim_state=None)`` (a derivative function that solves the trim
+    itself when none is given) whose own trim, in the program of an eager call, comes with
+    the derivatives from the one loop ``trimmed``; ``fn`` itself everywhere else.
+
+    Args:
+        fn: :func:`jaxheli.derivatives`, :func:`jaxheli.lateral_derivatives` or
+            :func:`jaxheli.body_derivatives` (undecorated).
+        trimmed: the matching ``trimmed_*`` function of this module.
+
+    Returns:
+        The function, with ``fn``'s name, signature and docstring.
+    """
+
+    @functools.wraps(fn)
+    def about_its_trim(heli: Helicopter, flight: Flight, trim_state: Trim | None = None) -> D:
+        if trim_state is None and tracing_single_point():
+            return trimmed(heli, flight)[1]
+        return fn(heli, flight, trim_state)
+
+    return about_its_trim
