@@ -73,3 +73,29 @@ def while_loop_count(fn, *args) -> int:
     import jax
 
     return str(jax.make_jaxpr(fn)(*args)).count("while[")
+
+
+def assert_unconverged_in_both(monkeypatch, pairs) -> None:
+    """For each ``(one_loop, two_passes)`` of :mod:`jaxheli.linear._trimmed`: a start far from
+    the trim and one Newton step (bo105 at 60 m/s), after which both say the trim did not
+    converge, with the same controls and residual."""
+    import jax
+
+    import jaxheli
+    from jaxheli.linear import _trim, _trimmed
+
+    heli = jaxheli.presets.load("bo105")
+    flight = jaxheli.Flight(speed=60.0)
+    far = _trim.initial_guess
+    # a start far from the trim and one step: neither reaches the tolerance
+    for module in (_trim, _trimmed):
+        monkeypatch.setattr(module, "TRIM_ITERATIONS", 1)
+        monkeypatch.setattr(module, "initial_guess", lambda h, f: 1.5 * far(h, f))
+    # (new functions: JAX keeps the traces of the module's own, made with the constants)
+    for one_loop, two_passes in pairs:
+        a = jax.jit(lambda h, f, fn=one_loop: fn(h, f))(heli, flight)
+        b = jax.jit(lambda h, f, fn=two_passes: fn(h, f))(heli, flight)
+        assert not bool(a[0].converged) and not bool(b[0].converged)
+        np.testing.assert_allclose(float(a[0].theta0), float(b[0].theta0), rtol=1e-12)
+        np.testing.assert_allclose(float(a[0].residual), float(b[0].residual), rtol=1e-9)
+        assert float(a[0].residual) > 1e-6

@@ -9,7 +9,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from _helpers import assert_same_fields, while_loop_count
+from _helpers import assert_same_fields, assert_unconverged_in_both, while_loop_count
 
 import jaxheli
 from jaxheli import pytree
@@ -43,23 +43,7 @@ def test_one_loop_gives_the_two_passes_numbers(programs, name, inflow, speeds):
 
 
 def test_a_trim_that_does_not_converge_says_so_in_both(monkeypatch):
-    from jaxheli.linear import _trim
-
-    heli = jaxheli.presets.load("bo105")
-    flight = jaxheli.Flight(speed=60.0)
-    far = _trim.initial_guess
-    # a start far from the trim and one step: neither reaches the tolerance
-    for module in (_trim, _trimmed):
-        monkeypatch.setattr(module, "TRIM_ITERATIONS", 1)
-        monkeypatch.setattr(module, "initial_guess", lambda h, f: 1.5 * far(h, f))
-    # (new functions: JAX keeps the traces of the module's own, made with the constants)
-    for one_loop, two_passes in [(_trimmed._one_loop, _trimmed._two_passes)]:
-        a = jax.jit(lambda h, f, fn=one_loop: fn(h, f))(heli, flight)
-        b = jax.jit(lambda h, f, fn=two_passes: fn(h, f))(heli, flight)
-        assert not bool(a[0].converged) and not bool(b[0].converged)
-        np.testing.assert_allclose(float(a[0].theta0), float(b[0].theta0), rtol=1e-12)
-        np.testing.assert_allclose(float(a[0].residual), float(b[0].residual), rtol=1e-9)
-        assert float(a[0].residual) > 1e-6
+    assert_unconverged_in_both(monkeypatch, [(_trimmed._one_loop, _trimmed._two_passes)])
 
 
 def test_an_eager_call_runs_one_loop_and_everything_else_the_two_passes():

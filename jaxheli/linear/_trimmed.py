@@ -105,9 +105,19 @@ def _newton_with_tangents(x0: jax.Array, loads, n_states: int):
     return x, out, J_x, J_states, aux
 
 
-def _one_loop(heli: Helicopter, flight: Flight) -> tuple[Trim, LongitudinalDerivatives]:
-    x0 = jax.lax.stop_gradient(initial_guess(heli, flight)[:3])
+def _trim_by_loop(heli: Helicopter, flight: Flight, loads, n_states: int, lateral: bool):
+    """The trim (full with ``lateral``, else symmetric) by :func:`_newton_with_tangents` on
+    ``loads``, and the Jacobians of the loads' rows after the residual: ``(trim, d rows/d x,
+    d rows/d states)``."""
+    x0 = initial_guess(heli, flight)
+    x0 = jax.lax.stop_gradient(x0 if lateral else x0[:3])
+    n = x0.shape[0]
+    x, out, J_x, J_states, rl = _newton_with_tangents(x0, loads, n_states)
+    t = trim_state_at(x, heli, flight, rl, jnp.max(jnp.abs(out[:n])), lateral=lateral)
+    return t, J_x[n:], J_states[n:]
 
+
+def _one_loop(heli: Helicopter, flight: Flight) -> tuple[Trim, LongitudinalDerivatives]:
     def loads(x, states):
         # trim residual (3) and the wind-axes (X, Z, M, v_i) of the derivatives (4)
         zero = jnp.zeros_like(states[0])
@@ -123,19 +133,20 @@ def _one_loop(heli: Helicopter, flight: Flight) -> tuple[Trim, LongitudinalDeriv
         )
         return out, (out, rl)
 
-    x, out, J_x, J_states, rl = _newton_with_tangents(x0, loads, 4)
-    t = trim_state_at(x, heli, flight, rl, jnp.max(jnp.abs(out[:3])), lateral=False)
+    t, J_x, J_states = _trim_by_loop(heli, flight, loads, 4, lateral=False)
     # columns (u, w, q, B1, theta0, dv_i at the tailplane) of the loads' rows
-    J = jnp.concatenate([J_states[3:, :3], J_x[3:, 1:2], J_x[3:, 0:1], J_states[3:, 3:]], axis=1)
+    J = jnp.concatenate([J_states[:, :3], J_x[:, 1:2], J_x[:, 0:1], J_states[:, 3:]], axis=1)
     return t, _longitudinal_from_jacobian(J, heli, flight, t)
 
 
-def _fused_jvp_rule(primals, tangents):
-    return jax.jvp(_two_passes, primals, tangents)
+def _with_the_two_passes_derivative(one_loop, two_passes):
+    """``one_loop`` whose derivative (forward and reverse mode) is that of ``two_passes``."""
+    fused = jax.custom_jvp(one_loop)
+    fused.defjvp(lambda primals, tangents: jax.jvp(two_passes, primals, tangents))
+    return fused
 
 
-_fused = jax.custom_jvp(_one_loop)
-_fused.defjvp(_fused_jvp_rule)
+_fused = _with_the_two_passes_derivative(_one_loop, _two_passes)
 
 
 def _two_passes_body(heli: Helicopter, flight: Flight) -> tuple[Trim, BodyDerivatives]:
@@ -144,8 +155,6 @@ def _two_passes_body(heli: Helicopter, flight: Flight) -> tuple[Trim, BodyDeriva
 
 
 def _one_loop_body(heli: Helicopter, flight: Flight) -> tuple[Trim, BodyDerivatives]:
-    x0 = jax.lax.stop_gradient(initial_guess(heli, flight))
-
     def loads(x, states):
         # full-trim residual (6, wind axes) and the body loads of the derivatives (force,
         # moment, v_i) at the body velocity and rate increments and dv_i at the tailplane
@@ -159,19 +168,13 @@ def _one_loop_body(heli: Helicopter, flight: Flight) -> tuple[Trim, BodyDerivati
         out = jnp.concatenate([residual, b.force, b.moment, v_i[None]])
         return out, (out, b.rotor)
 
-    x, out, J_x, J_states, rl = _newton_with_tangents(x0, loads, 7)
-    t = trim_state_at(x, heli, flight, rl, jnp.max(jnp.abs(out[:6])), lateral=True)
+    t, J_x, J_states = _trim_by_loop(heli, flight, loads, 7, lateral=True)
     # the controls (theta0, A1, B1, theta_t) are the trim unknowns x[0], x[3], x[1], x[4]
-    J_inputs = J_x[6:, jnp.array([0, 3, 1, 4])]
-    return t, _body_from_jacobians(J_states[6:], J_inputs, heli, flight, t)
+    J_inputs = J_x[:, jnp.array([0, 3, 1, 4])]
+    return t, _body_from_jacobians(J_states, J_inputs, heli, flight, t)
 
 
-def _fused_body_jvp_rule(primals, tangents):
-    return jax.jvp(_two_passes_body, primals, tangents)
-
-
-_fused_body = jax.custom_jvp(_one_loop_body)
-_fused_body.defjvp(_fused_body_jvp_rule)
+_fused_body = _with_the_two_passes_derivative(_one_loop_body, _two_passes_body)
 
 
 def _two_passes_lateral(heli: Helicopter, flight: Flight) -> tuple[Trim, LateralDerivatives]:
@@ -180,8 +183,6 @@ def _two_passes_lateral(heli: Helicopter, flight: Flight) -> tuple[Trim, Lateral
 
 
 def _one_loop_lateral(heli: Helicopter, flight: Flight) -> tuple[Trim, LateralDerivatives]:
-    x0 = jax.lax.stop_gradient(initial_guess(heli, flight))
-
     def loads(x, states):
         # full-trim residual (6) and the wind-axes (Y, L, N) at the increments (v, p, r)
         zero = jnp.zeros_like(states[0])
@@ -191,19 +192,13 @@ def _one_loop_lateral(heli: Helicopter, flight: Flight) -> tuple[Trim, LateralDe
         out = jnp.concatenate([residual, jnp.stack([force[1], moment[0], moment[2]])])
         return out, (out, rl)
 
-    x, out, J_x, J_states, rl = _newton_with_tangents(x0, loads, 3)
-    t = trim_state_at(x, heli, flight, rl, jnp.max(jnp.abs(out[:6])), lateral=True)
+    t, J_x, J_states = _trim_by_loop(heli, flight, loads, 3, lateral=True)
     # columns (v, p, r, A1, theta_t): the lateral controls are the trim unknowns x[3], x[4]
-    J = jnp.concatenate([J_states[6:], J_x[6:, 3:5]], axis=1)
+    J = jnp.concatenate([J_states, J_x[:, 3:5]], axis=1)
     return t, _lateral_from_jacobian(J, heli, t)
 
 
-def _fused_lateral_jvp_rule(primals, tangents):
-    return jax.jvp(_two_passes_lateral, primals, tangents)
-
-
-_fused_lateral = jax.custom_jvp(_one_loop_lateral)
-_fused_lateral.defjvp(_fused_lateral_jvp_rule)
+_fused_lateral = _with_the_two_passes_derivative(_one_loop_lateral, _two_passes_lateral)
 
 
 def trimmed_derivatives(heli: Helicopter, flight: Flight) -> tuple[Trim, LongitudinalDerivatives]:
