@@ -2,15 +2,16 @@
 
 The trim (:func:`jaxheli.linear._trim.trim`) takes Newton steps whose Jacobian is a
 forward-mode pass through the force model, and the derivatives (:func:`jaxheli.derivatives`,
-:func:`jaxheli.body_derivatives`) are a second forward-mode pass at the solution. Compiled,
-each pass is a copy of the force model's code, and XLA's compilation time grows with the code.
+:func:`jaxheli.body_derivatives`, :func:`jaxheli.lateral_derivatives`) are a second
+forward-mode pass at the solution. Compiled, each pass is a copy of the force model's code,
+and XLA's compilation time grows with the code.
 Here one pass carries the tangents of both: the trim unknowns and the states of the
 derivatives. The loop takes the trim's Newton steps (the same steps, from the same start, to
 the same stop) and evaluates the pass once more at the solution, without a step. The
 derivatives are the columns of that last Jacobian (the trim unknowns that are controls give
 the control derivatives), so the program holds one copy of the force model, not two.
 
-Two such loops:
+Three such loops:
 
 * the symmetric trim ``(theta0, B1, alpha)`` with the longitudinal derivatives (wind-axis
   states ``u, w, q`` and ``dv_i`` at the tailplane): :func:`trimmed_derivatives`;
