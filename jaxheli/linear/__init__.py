@@ -73,7 +73,8 @@ from jaxheli.linear._trim import trim_tolerance as trim_tolerance
 # call. Inside the user's own jit/vmap/grad they compose as any jitted function.
 trim = self_compiling(trim, static_argnames=("lateral",))
 # Without a given trim, an eager call's program trims and differentiates in one Newton loop
-# (jaxheli.linear._trimmed: half the program to compile); elsewhere the two passes.
+# (jaxheli.linear._trimmed: one copy of the force model to compile, not two); elsewhere the
+# two passes.
 _loop = _trimmed.loop_for_its_own_trim
 derivatives = self_compiling(_loop(derivatives, _trimmed.trimmed_derivatives))
 lateral_derivatives = self_compiling(

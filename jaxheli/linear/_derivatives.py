@@ -629,24 +629,36 @@ def body_derivatives(
     """
     if trim_state is None:
         trim_state = trim(heli, flight)
-    R = pitch_rotation(trim_state.alpha)
-    vel0 = matvec(R, jnp.stack([flight.speed, 0.0 * flight.speed, 0.0 * flight.speed]))
+    vel0 = _trim_body_velocity(flight, trim_state.alpha)
     controls = trim_state.controls
 
     def loads(states, inputs):
         # states = body velocity (m/s) and rate (rad/s) increments, then the increment of the
-        # induced velocity at the tailplane (m/s); inputs = control increments. The rotor's
-        # induced velocity is the last output: with the tailplane's column it gives Mwdot in
-        # the same pass.
-        out = body_loads(
-            heli, flight.density, vel0 + states[0:3], states[3:6], controls + inputs, states[6]
-        )
-        v_i = out.rotor.lambda_i * heli.rotor.omega * heli.rotor.radius
-        return jnp.concatenate([out.force, out.moment, v_i[None]])
+        # induced velocity at the tailplane (m/s); inputs = control increments
+        return _body_load_rows(heli, flight.density, vel0, states, controls + inputs)[0]
 
     dtype = jnp.result_type(float, trim_state.alpha)
     J_states, J_inputs = state_and_control_jacobians(loads, 7, 4, dtype)
     return _body_from_jacobians(J_states, J_inputs, heli, flight, trim_state)
+
+
+def _trim_body_velocity(flight: Flight, alpha: jax.Array) -> jax.Array:
+    """The trimmed motion's body velocity (m/s, body axes): the flight speed along the flight
+    path, the body pitched ``alpha`` (rad) above it."""
+    return matvec(
+        pitch_rotation(alpha), jnp.stack([flight.speed, 0.0 * flight.speed, 0.0 * flight.speed])
+    )
+
+
+def _body_load_rows(heli, density, vel0, states, controls):
+    """The loads the body-axis derivatives differentiate, ``(force (3, N), moment (3, N m),
+    rotor induced velocity (m/s))`` of :func:`jaxheli.model.body_loads`, at body velocity
+    ``vel0 + states[0:3]``, rate ``states[3:6]`` and ``dv_i`` at the tailplane ``states[6]``;
+    with the rotor's loads. The induced velocity's row with the tailplane's column gives Mwdot
+    in the same pass."""
+    out = body_loads(heli, density, vel0 + states[0:3], states[3:6], controls, states[6])
+    v_i = out.rotor.lambda_i * heli.rotor.omega * heli.rotor.radius
+    return jnp.concatenate([out.force, out.moment, v_i[None]]), out.rotor
 
 
 def _body_from_jacobians(J_states, J_inputs, heli, flight, trim_state) -> BodyDerivatives:
@@ -654,7 +666,6 @@ def _body_from_jacobians(J_states, J_inputs, heli, flight, trim_state) -> BodyDe
     rotor induced velocity)`` with respect to ``(u, v, w, p, q, r, dv_i at the tailplane)``
     (``J_states``, 7x7) and the controls ``(theta0, A1, B1, theta_t)`` (``J_inputs``, 7x4)."""
     R = pitch_rotation(trim_state.alpha)
-    vel0 = matvec(R, jnp.stack([flight.speed, 0.0 * flight.speed, 0.0 * flight.speed]))
     Jz = jnp.concatenate([J_states[:6, :6], J_inputs[:6]], axis=1)
     # Mwdot in flight-path axes: the pitching moment is the same in body and wind axes (the
     # rotation is about y); a wind-axis w is the body velocity R @ (0, 0, 1).
@@ -662,6 +673,7 @@ def _body_from_jacobians(J_states, J_inputs, heli, flight, trim_state) -> BodyDe
     Mwdot = -downwash_lag(heli, flight, trim_state) * J_states[4, 6] * dvi_dw
     return BodyDerivatives(
         F=Jz[:3, :6], Mo=Jz[3:, :6], F_c=Jz[:3, 6:], Mo_c=Jz[3:, 6:],
-        J=inertia_tensor(heli), mass=heli.mass.mass + 0.0 * Jz[0, 0], velocity=vel0,
+        J=inertia_tensor(heli), mass=heli.mass.mass + 0.0 * Jz[0, 0],
+        velocity=_trim_body_velocity(flight, trim_state.alpha),
         Mwdot=Mwdot, alpha=trim_state.alpha,
     )  # fmt: skip

@@ -41,15 +41,17 @@ import jax
 import jax.numpy as jnp
 
 from jaxheli._compile import tracing_single_point
-from jaxheli._solvers import matvec, polish_threshold, solve_small
+from jaxheli._solvers import polish_threshold, solve_small
 from jaxheli.linear._derivatives import (
     BodyDerivatives,
     LateralDerivatives,
     LongitudinalDerivatives,
     _body_from_jacobians,
+    _body_load_rows,
     _lateral_from_jacobian,
     _longitudinal_from_jacobian,
     _symmetric_derivatives,
+    _trim_body_velocity,
     body_derivatives,
     lateral_derivatives,
 )
@@ -65,8 +67,8 @@ from jaxheli.linear._trim import (
     trim_state_at,
 )
 from jaxheli.model._flight import Flight
-from jaxheli.model._forces import body_loads, wind_loads
-from jaxheli.model._frames import pitch_rotation, rotate_y
+from jaxheli.model._forces import wind_loads
+from jaxheli.model._frames import rotate_y
 from jaxheli.model._helicopter import Helicopter
 
 
@@ -159,15 +161,12 @@ def _one_loop_body(heli: Helicopter, flight: Flight) -> tuple[Trim, BodyDerivati
     def loads(x, states):
         # full-trim residual (6, wind axes) and the body loads of the derivatives (force,
         # moment, v_i) at the body velocity and rate increments and dv_i at the tailplane
-        vel0 = matvec(pitch_rotation(x[2]), jnp.stack([flight.speed, 0.0 * x[2], 0.0 * x[2]]))
-        vel, omega = vel0 + states[0:3], states[3:6]
-        b = body_loads(heli, flight.density, vel, omega, _controls(x), states[6])
-        ca, sa = jnp.cos(x[2]), jnp.sin(x[2])
-        force, moment = rotate_y(ca, sa, b.force), rotate_y(ca, sa, b.moment)
-        v_i = b.rotor.lambda_i * heli.rotor.omega * heli.rotor.radius
-        residual = _balance(x, heli, flight, force, moment)
-        out = jnp.concatenate([residual, b.force, b.moment, v_i[None]])
-        return out, (out, b.rotor)
+        vel0 = _trim_body_velocity(flight, x[2])
+        rows, rotor = _body_load_rows(heli, flight.density, vel0, states, _controls(x))
+        ca, sa = jnp.cos(x[2]), jnp.sin(x[2])  # body to wind axes, as wind_loads rotates
+        force, moment = rotate_y(ca, sa, rows[0:3]), rotate_y(ca, sa, rows[3:6])
+        out = jnp.concatenate([_balance(x, heli, flight, force, moment), rows])
+        return out, (out, rotor)
 
     t, J_x, J_states = _trim_by_loop(heli, flight, loads, 7, lateral=True)
     # the controls (theta0, A1, B1, theta_t) are the trim unknowns x[0], x[3], x[1], x[4]
@@ -272,8 +271,8 @@ def loop_for_its_own_trim[D](
     fn: Callable[..., D], trimmed: Callable[[Helicopter, Flight], tuple[Trim, D]]
 ) -> Callable[..., D]:
     """``fn(heli, flight, trim_state=None)`` (a derivative function that solves the trim
-    itself when none is given) whose own trim, in the program of an eager call, comes with
-    the derivatives from the one loop ``trimmed``; ``fn`` itself everywhere else.
+    itself when none is given) that, without a given trim, is ``trimmed``: the one loop in
+    the program of an eager call, the same trim and ``fn`` about it everywhere else.
 
     Args:
         fn: :func:`jaxheli.derivatives`, :func:`jaxheli.lateral_derivatives` or
@@ -286,7 +285,7 @@ def loop_for_its_own_trim[D](
 
     @functools.wraps(fn)
     def about_its_trim(heli: Helicopter, flight: Flight, trim_state: Trim | None = None) -> D:
-        if trim_state is None and tracing_single_point():
+        if trim_state is None:  # (trimmed chooses the loop or the two passes)
             return trimmed(heli, flight)[1]
         return fn(heli, flight, trim_state)
 
