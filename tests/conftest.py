@@ -1,6 +1,7 @@
-"""Test configuration: float64 everywhere (gradient checks need it), a compilation cache
-shared by the test files and the parallel workers of one run (several files compile the same
-models), and the fixtures several files share (presets, jitted trim and linear models)."""
+"""Test configuration: float64 everywhere (gradient checks need it), XLA's backend
+optimisation level 0 (compilation is most of the suite's time), a compilation cache shared by
+the test files and the parallel workers of one run (several files compile the same models),
+and the fixtures several files share (presets, jitted trim and linear models)."""
 
 import atexit
 import functools
