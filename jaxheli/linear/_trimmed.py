@@ -111,7 +111,10 @@ def _newton_with_tangents(x0: jax.Array, loads, n_states: int):
 def _trim_by_loop(heli: Helicopter, flight: Flight, loads, n_states: int, lateral: bool):
     """The trim (full with ``lateral``, else symmetric) by :func:`_newton_with_tangents` on
     ``loads``, and the Jacobians of the loads' rows after the residual: ``(trim, d rows/d x,
-    d rows/d states)``."""
+    d rows/d states)``. The full trim raises, as :func:`trim` does, for a helicopter without
+    a tail rotor."""
+    if lateral:
+        require_tail_rotor(heli)
     x0 = initial_guess(heli, flight)
     x0 = jax.lax.stop_gradient(x0 if lateral else x0[:3])
     n = x0.shape[0]
@@ -238,7 +241,6 @@ def trimmed_body_derivatives(heli: Helicopter, flight: Flight) -> tuple[Trim, Bo
         ValueError: from :func:`jaxheli.trim` (a helicopter without a tail rotor).
     """
     if tracing_single_point():
-        require_tail_rotor(heli)
         return _fused_body(heli, flight)
     return _two_passes_body(heli, flight)
 
@@ -262,7 +264,6 @@ def trimmed_lateral_derivatives(
         ValueError: from :func:`jaxheli.trim` (a helicopter without a tail rotor).
     """
     if tracing_single_point():
-        require_tail_rotor(heli)
         return _fused_lateral(heli, flight)
     return _two_passes_lateral(heli, flight)
 
