@@ -23,7 +23,8 @@ _body = jax.jit(jaxheli.body_derivatives)
 
 WHY_AT = {
     ("Xu", 20.0): "sign differs: the stabilator's lift in the wake is normal to the body x axis "
-    "and moves Xu little; the fuselage in the wake is not modelled",
+    "and moves Xu little; the fuselage in the wake is not modelled; a nose-up trim moves it "
+    "towards zero (below the table)",
     ("Mu", 20.0): "the stabilator in the skewed wake (MODEL.md 5a) gives most of it; "
     "stabilator position and chord estimated",
 }
@@ -49,15 +50,14 @@ UNITS = {"Xu": "1/s", "Zw": "1/s", "Mu": "rad/(m s)", "Mq": "1/s", "Lp": "1/s", 
          "Yv": "1/s", "Nv": "rad/(m s)"}  # fmt: skip
 
 
-def uh60a_body(knots, inflow="uniform", wake="skewed"):
-    """Body-axis derivatives of the UH-60A preset at ``knots`` with ``rotor.inflow`` and
-    ``tailplane.wake``."""
+def uh60a_body(knots, inflow="uniform", wake="skewed", hub_x=None):
+    """Body-axis derivatives and trim of the UH-60A preset at ``knots`` with ``rotor.inflow``,
+    ``tailplane.wake`` and (unless None) ``rotor.hub_x`` (m)."""
     heli = jaxheli.presets.load("uh60a")
-    heli = replace(
-        heli,
-        rotor=replace(heli.rotor, inflow=inflow),
-        tailplane=replace(heli.tailplane, wake=wake),
-    )
+    rotor = replace(heli.rotor, inflow=inflow)
+    if hub_x is not None:
+        rotor = replace(rotor, hub_x=hub_x)
+    heli = replace(heli, rotor=rotor, tailplane=replace(heli.tailplane, wake=wake))
     fl = jaxheli.Flight(speed=knots * jaxheli.KNOT)
     t = _trim(heli, fl, lateral=True)
     d = _body(heli, fl, t)
@@ -181,6 +181,36 @@ def _wake_entry_knots(lambda_i):
     )
 
 
+def _hub_x_for_pitch(pitch_deg, knots):
+    """The hub offset ahead of the CG (m) at which the UH-60A preset trims at ``pitch_deg``
+    at ``knots`` (uniform inflow), by bisection: the hover pitch rises with the offset."""
+    heli = jaxheli.presets.load("uh60a")
+    fl = jaxheli.Flight(speed=knots * jaxheli.KNOT)
+    lo, hi = 0.0, 1.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        t = _trim(replace(heli, rotor=replace(heli.rotor, hub_x=mid)), fl, lateral=True)
+        if np.degrees(float(t.pitch_attitude)) < pitch_deg:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _uh60a_longitudinal_roots(knots, hub_x):
+    """Roots (1/s) of the UH-60A preset's longitudinal model with ``rotor.hub_x`` (m)."""
+    heli = jaxheli.presets.load("uh60a")
+    heli = replace(heli, rotor=replace(heli.rotor, hub_x=hub_x))
+    A = jaxheli.longitudinal(heli, jaxheli.Flight(speed=knots * jaxheli.KNOT)).A
+    return sorted(np.linalg.eigvals(np.asarray(A)), key=lambda z: (z.real, z.imag))
+
+
+def _fmt_root(z):
+    if abs(z.imag) < 1e-9:
+        return f"{z.real:.3g}"
+    return f"{z.real:.3g} {'+' if z.imag > 0 else '-'} {abs(z.imag):.3g}i"
+
+
 def _rel(model, pub):
     return f"{100 * (model - pub) / abs(pub):+.0f}%"
 
@@ -259,6 +289,11 @@ def build(figure_dir: Path | None = None) -> str:
         "fuselage's download in the wake is not modelled.",
     ]
     t1 = trims[0.5]
+    hx = _hub_x_for_pitch(5.052, 1.0)
+    (s_u, t_s), (s_p, _) = (
+        uh60a_body(20.0, inflow, hub_x=hx) for inflow in ("uniform", "pitt_peters")
+    )
+    lam100 = _uh60a_longitudinal_roots(100.0, hx)
     out += [
         "",
         f"UH-60A trim at 0.5 kt: pitch attitude {np.degrees(float(t1.pitch_attitude)):.2f} deg "
@@ -266,6 +301,27 @@ def build(figure_dir: Path | None = None) -> str:
         "(published -2.34 deg). The pitch disagreement is the preset's assumed hub_x = cg_x = 0: "
         "GENHEL's CG lies aft of the shaft, which pitches the body nose up; the reference does "
         "not give the CG station.",
+        "",
+        f"Not adopted: with the hub {hx:.2f} m ahead of the CG, the offset at which the 1 kt trim "
+        "has the published +5.05 deg, the body pitches "
+        f"{np.degrees(float(t_s.pitch_attitude)):.2f} deg at 20 kt (preset "
+        f"{np.degrees(float(trims[20.0].pitch_attitude)):.2f} deg), Xu is {s_u['Xu']:.3g} "
+        f"(uniform) / {s_p['Xu']:.3g} (Pitt-Peters) 1/s, Mu {s_u['Mu']:.3g} / {s_p['Mu']:.3g} "
+        f"rad/(m s), Mq {s_u['Mq']:.3g} / {s_p['Mq']:.3g} 1/s: nose up, the disc is tilted "
+        "forward of the body's z axis (shaft tilt and forward flapping), so the thrust's rise "
+        "with speed (translational lift) has a forward component along body x"
+        + ("; Xu keeps its sign. " if max(s_u["Xu"], s_p["Xu"]) < 0 else ". ")
+        + "With the preset's assumed fuselage and stabilator, the same offset gives the 100 kt "
+        "longitudinal roots "
+        + ", ".join(_fmt_root(z) for z in lam100)
+        + " 1/s"
+        + (
+            " (a real root in the right half-plane: a divergence)"
+            if any(z.real > 0 and abs(z.imag) < 1e-9 for z in lam100)
+            else ""
+        )
+        + ", so the preset keeps the hub over the CG until a source gives the station and "
+        "cruise data to check it against.",
         "",
         "## Bo 105 (hingeless): hover trim against CR-3144 case 29",
         "",

@@ -65,7 +65,8 @@ def test_hover_no_worse_than_uniform_inflow(name):
     strict=True,
     reason="Pitt-Peters Xu -0.019 at 20 kt (uniform -0.017, GENHEL +0.018): neither the"
     " quasi-static inflow nor the stabilator in the skewed wake (a force normal to the body x"
-    " axis) gives the sign; GENHEL's comes with its fuselage in the wake and its trim attitude",
+    " axis) gives the sign; GENHEL's comes with its fuselage in the wake and its trim attitude"
+    " (the hub moved to give the published hover pitch: -0.005, docs/VALIDATION.md)",
 )
 def test_20kt_xu_has_genhel_sign():
     assert _get("pitt_peters", 20.0)["Xu"] > 0.0

@@ -33,7 +33,8 @@ OUTSIDE = {
     ("Xu", 20.0): "model -0.017 vs +0.018 (sign): the stabilator's lift in the skewed wake is"
     " normal to the body x axis and changes Xu little; GENHEL's positive Xu comes with its"
     " fuselage in the wake, its inflow transition and a nose-up trim attitude (its CG aft of"
-    " the shaft), which the preset does not have",
+    " the shaft), which the preset does not have; with the hub moved to give the published"
+    " hover pitch, Xu rises to -0.004 and keeps its sign (docs/VALIDATION.md)",
     ("Mq", 20.0): "model -0.59 vs -1.03 (-43%): the blade-element in-plane force under a pitch"
     " rate halves the thrust-times-hub-height part of Mq against a rotor force normal to the"
     " tip-path plane (tests/test_derivatives.py); an assumed stabilator; the wake moves with the"
