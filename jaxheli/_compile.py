@@ -16,7 +16,10 @@ and inside the user's ``jit`` it is traced once per structure however often it i
 An eager call's program is traced as a *single point* (:func:`tracing_single_point`): one
 point, run once, so the model may lay it out for compilation time rather than throughput (the
 trim and the derivatives in one Newton loop, :mod:`jaxheli.linear._trimmed`); inside the user's
-transformations the function is traced as it is, for any batch and any derivative.
+transformations the function is traced as it is, for any batch and any derivative. Such an
+eager program may also be compiled with XLA options of its own (:data:`FOR_TIME_TO_ANSWER`),
+which JAX accepts only on an outermost ``jit``: inside a trace the function is part of the
+outer program, compiled with that program's options.
 
 A helicopter's ``name`` is static metadata that no result depends on; it is blanked before the
 call so that two helicopters that differ only in name (a user TOML of the same layout as a
@@ -59,6 +62,7 @@ import numpy as np
 from jaxheli import pytree
 
 __all__ = [
+    "FOR_TIME_TO_ANSWER",
     "announce_compilations",
     "compilation_count",
     "default_cache_dir",
@@ -507,8 +511,42 @@ def _as_single_point(fn: Callable) -> Callable:
     return one_point
 
 
+#: XLA options of an eager call's program where its layout is already not that of the user's
+#: ``jit`` (the model functions' one Newton loop): one point, run once, so compile it for time
+#: to answer. LLVM's optimisation of the machine code is most of XLA's time on a CPU; the HLO
+#: program is the same, and the results agree with the default level's to rounding.
+FOR_TIME_TO_ANSWER = {"xla_backend_optimization_level": 0}
+
+
+class _WithOptions:
+    """A jitted function that compiles with ``compiler_options`` when called on concrete
+    arrays; traced (inside another jit, ``make_jaxpr``...), where JAX accepts no options of a
+    nested jit, it is ``jitted`` as it is, compiled with the outer program."""
+
+    def __init__(self, fn: Callable, static_argnames: tuple[str, ...], compiler_options: dict):
+        self._traced = jax.jit(fn, static_argnames=static_argnames)
+        self._eager = jax.jit(
+            fn, static_argnames=static_argnames, compiler_options=compiler_options
+        )
+        functools.update_wrapper(self, fn)
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        f = self._traced if _has_tracer((args, kwargs)) else self._eager
+        return f(*args, **kwargs)
+
+    def lower(self, *args: Any, **kwargs: Any) -> Any:
+        return self._eager.lower(*args, **kwargs)
+
+    def _cache_size(self) -> int:
+        return self._eager._cache_size() + self._traced._cache_size()
+
+
 def self_compiling[F: Callable[..., Any]](
-    fn: F, *, static_argnames: tuple[str, ...] = (), label: str | None = None
+    fn: F,
+    *,
+    static_argnames: tuple[str, ...] = (),
+    label: str | None = None,
+    compiler_options: dict | None = None,
 ) -> F:
     """``fn`` that runs as one cached jitted program when called on concrete arrays.
 
@@ -517,16 +555,22 @@ def self_compiling[F: Callable[..., Any]](
       static_argnames: keyword arguments that select a different program (``lateral=``,
         ``heading=``, ``method=``...); they must be hashable.
       label: what the compilation note calls the program (default ``fn``'s name).
+      compiler_options: XLA options of the eager call's program (e.g.
+        :data:`FOR_TIME_TO_ANSWER`); the user's own transformations keep theirs.
 
     Returns:
       A function with ``fn``'s signature, docstring and results; ``.plain`` is ``fn`` itself,
       ``.jitted`` the jitted program an eager call runs (traced as a single point,
-      :func:`tracing_single_point`).
+      :func:`tracing_single_point`; compiled with ``compiler_options`` when called on
+      concrete arrays, and part of the outer program inside a trace).
     """
     # Two programs: an eager call's (traced as a single point) and, inside the user's own
     # transformations, the function's as it is; two jits, so neither's cache holds the other.
     one_point = _as_single_point(fn)
-    jitted = jax.jit(one_point, static_argnames=static_argnames)
+    if compiler_options is None:
+        jitted = jax.jit(one_point, static_argnames=static_argnames)
+    else:
+        jitted = _WithOptions(one_point, static_argnames, compiler_options)
     in_traces = jax.jit(fn, static_argnames=static_argnames)
     name = f"{fn.__module__}.{fn.__qualname__}"
     label = label or fn.__name__
@@ -550,6 +594,7 @@ def self_compiling[F: Callable[..., Any]](
                 (args, kwargs),
                 label,
                 loaded,
+                compiler_options,
             )
             if run is not None:
                 return run(args, kwargs)

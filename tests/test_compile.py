@@ -61,6 +61,21 @@ def test_eager_call_equals_the_jitted_plain_function(heli):
     np.testing.assert_array_equal(t.controls, plain(heli, FLIGHT, lateral=False).controls)
 
 
+def _options(lowered) -> dict:
+    # (JAX keeps a jit's compiler options on its lowering; no public accessor)
+    return dict(lowered._lowering._compiler_options_kvs)
+
+
+def test_eager_model_programs_compile_for_time_to_answer_and_the_trims_keeps_xlas_default(heli):
+    for fn in (jaxheli.longitudinal, jaxheli.coupled, jaxheli.body_derivatives):
+        assert _options(fn.jitted.lower(heli, FLIGHT)) == _compile.FOR_TIME_TO_ANSWER
+    # the trim's eager program is the user's jit's, bit for bit: same options
+    assert _options(jaxheli.trim.jitted.lower(heli, FLIGHT, lateral=False)) == {}
+    # inside a trace the options are the outer program's (JAX takes none of a nested jit)
+    inner = jax.make_jaxpr(lambda h: jaxheli.longitudinal.jitted(h, FLIGHT).A)(heli)
+    assert "while[" in str(inner)
+
+
 def test_composes_with_vmap_jit_and_grad(heli):
     speeds = jnp.array([20.0, 40.0])
     batched = jax.vmap(lambda v: jaxheli.longitudinal(heli, jaxheli.Flight(speed=v)).A)(speeds)

@@ -37,7 +37,7 @@ def _analyse_fn(kind: str = "longitudinal"):
     if kind not in _ANALYSE:
         import jaxheli
         from jaxheli import validity
-        from jaxheli._compile import self_compiling
+        from jaxheli._compile import FOR_TIME_TO_ANSWER, self_compiling
 
         build = {
             "longitudinal": jaxheli.longitudinal,
@@ -52,7 +52,9 @@ def _analyse_fn(kind: str = "longitudinal"):
                    "thrust": model.trim.thrust}  # fmt: skip
             return model, lam, validity.point_code(heli, flight, out)
 
-        _ANALYSE[kind] = self_compiling(analyse, label=f"the {kind} model")
+        _ANALYSE[kind] = self_compiling(
+            analyse, label=f"the {kind} model", compiler_options=FOR_TIME_TO_ANSWER
+        )
     return _ANALYSE[kind]
 
 

@@ -2,7 +2,7 @@
 the force model), and the longitudinal, lateral and coupled state-space models (Bramwell ch. 5,
 MODEL.md 2-3, 6)."""
 
-from jaxheli._compile import self_compiling
+from jaxheli._compile import FOR_TIME_TO_ANSWER, self_compiling
 from jaxheli.linear import _trimmed
 from jaxheli.linear._coupled import COUPLED_INPUTS as COUPLED_INPUTS
 from jaxheli.linear._coupled import COUPLED_STATES as COUPLED_STATES
@@ -75,16 +75,23 @@ trim = self_compiling(trim, static_argnames=("lateral",))
 # Without a given trim, an eager call's program trims and differentiates in one Newton loop
 # (jaxheli.linear._trimmed: one copy of the force model to compile, not two); elsewhere the
 # two passes.
+# That program's layout is not the user's jit's, so its results agree with theirs to
+# rounding, not bit for bit; it is also compiled for time to answer (_compile.FOR_TIME_TO_ANSWER).
 _loop = _trimmed.loop_for_its_own_trim
-derivatives = self_compiling(_loop(derivatives, _trimmed.trimmed_derivatives))
+_fast = {"compiler_options": FOR_TIME_TO_ANSWER}
+derivatives = self_compiling(_loop(derivatives, _trimmed.trimmed_derivatives), **_fast)
 lateral_derivatives = self_compiling(
-    _loop(lateral_derivatives, _trimmed.trimmed_lateral_derivatives)
+    _loop(lateral_derivatives, _trimmed.trimmed_lateral_derivatives), **_fast
 )
-body_derivatives = self_compiling(_loop(body_derivatives, _trimmed.trimmed_body_derivatives))
-del _loop
-longitudinal = self_compiling(longitudinal)
-lateral = self_compiling(lateral, static_argnames=("heading",))
-coupled = self_compiling(coupled, static_argnames=("heading", "flapping", "dynamic_inflow"))
+body_derivatives = self_compiling(
+    _loop(body_derivatives, _trimmed.trimmed_body_derivatives), **_fast
+)
+longitudinal = self_compiling(longitudinal, **_fast)
+lateral = self_compiling(lateral, static_argnames=("heading",), **_fast)
+coupled = self_compiling(
+    coupled, static_argnames=("heading", "flapping", "dynamic_inflow"), **_fast
+)
+del _loop, _fast
 # hub_acceleration may be traced (a weight in the model), so it is an argument, not static
 coupled_with_flapping = self_compiling(coupled_with_flapping, static_argnames=("heading",))
 coupled_with_inflow = self_compiling(coupled_with_inflow, static_argnames=("heading",))
