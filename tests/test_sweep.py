@@ -146,6 +146,36 @@ def test_chunked_equals_unchunked(grid):
     np.testing.assert_array_equal(chunked.valid, grid.valid)
 
 
+def test_compiler_options_compile_a_program_of_their_own_and_are_recorded():
+    from jaxheli._compile import FOR_TIME_TO_ANSWER
+
+    speeds = np.array([10.0, 30.0, 50.0])
+    plain = jaxheli.sweep(toy, HELI, speeds=speeds)
+    quick = jaxheli.sweep(toy, HELI, speeds=speeds, compiler_options=FOR_TIME_TO_ANSWER)
+    assert plain.info["compiler_options"] == {}
+    assert quick.info["compiler_options"] == FOR_TIME_TO_ANSWER
+    assert quick.info["compile_s"] > 0.0  # not the default program read from the cache
+    for name in ("roots", "lambda_beta"):
+        np.testing.assert_allclose(quick[name], plain[name], rtol=1e-13)
+
+
+def test_the_commands_small_sweeps_compile_for_time_to_answer(monkeypatch):
+    from types import SimpleNamespace
+
+    from jaxheli._compile import FOR_TIME_TO_ANSWER
+    from jaxheli.cli import _figures
+
+    calls = []
+    monkeypatch.setattr(S._sweep, "sweep", lambda *a, **kw: calls.append(kw))
+    args = SimpleNamespace(memory_budget=None, model="longitudinal")
+    small = {"rotor.hub_stiffness": np.linspace(1e5, 2e5, 10)}
+    _figures.run_sweep(HELI, small, np.linspace(0.0, 60.0, 7), jaxheli.Flight(speed=0.0), args)
+    big = {"rotor.hub_stiffness": np.linspace(1e5, 2e5, _figures.QUICK_COMPILE_POINTS // 7 + 1)}
+    _figures.run_sweep(HELI, big, np.linspace(0.0, 60.0, 7), jaxheli.Flight(speed=0.0), args)
+    assert calls[0]["compiler_options"] == FOR_TIME_TO_ANSWER
+    assert "compiler_options" not in calls[1]  # run time dominates: XLA's defaults
+
+
 def test_choose_chunk_size():
     assert S.choose_chunk_size(10**6, 1000, 10**7) == 8192  # power of two <= 10^4
     assert S.choose_chunk_size(10, 1000, 10**9) == S.MIN_CHUNK  # small sweeps share one size
@@ -161,6 +191,11 @@ def test_choose_chunk_size():
 
 
 def test_chunk_size_chosen_from_the_budget():
+    # The chunk comes from toy's measured temporaries (before any, from TEMP_BYTES_PER_POINT,
+    # a guess for the models): measured here on a large chunk, which a later small sweep (a
+    # larger share of fixed temporaries a point) must not replace.
+    S.sweep(toy, HELI, speeds=np.linspace(0, 50, 20_000), chunk_size=4096)
+    S.sweep(toy, HELI, speeds=np.linspace(0, 50, 3))
     budget = 4 * 2**20
     res = S.sweep(toy, HELI, speeds=np.linspace(0, 50, 20_000), memory_budget_bytes=budget)
     info = res.info

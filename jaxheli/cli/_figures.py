@@ -24,6 +24,10 @@ from jaxheli.cli._common import (
 
 #: Largest number of points one ``locus`` or ``map`` command may sweep.
 MAX_POINTS = 1_000_000
+# Up to this many points a command's sweep compiles for time to answer
+# (jaxheli._compile.FOR_TIME_TO_ANSWER): that machine code runs a few times slower a point
+# and compiles seconds faster, which pays while compilation is most of the command's time.
+QUICK_COMPILE_POINTS = 100_000
 FIGURE_SUFFIXES = (".png", ".svg")
 DATA_SUFFIXES = (".npz", ".csv")
 MODELS = ("longitudinal", "lateral")
@@ -105,12 +109,15 @@ def model_fn(model: str):
 
 
 def run_sweep(heli, params, speeds_ms, base_flight, args):
+    from jaxheli._compile import FOR_TIME_TO_ANSWER
     from jaxheli.sweeps._sweep import sweep
 
     n = math.prod(len(v) for v in params.values()) * len(speeds_ms)
     if n > MAX_POINTS:
         raise InputError(f"{n:,} points to sweep, at most {MAX_POINTS:,} allowed")
     kw = {}
+    if n <= QUICK_COMPILE_POINTS:
+        kw["compiler_options"] = FOR_TIME_TO_ANSWER
     if args.memory_budget is not None:
         kw["memory_budget_bytes"] = int(args.memory_budget * 2**20)
     try:

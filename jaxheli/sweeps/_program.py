@@ -22,8 +22,29 @@ _CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 16
 
 
-#: Measured temporaries per point (bytes) of each function, by function.
+#: Measured XLA temporaries of each function's programs: ``(bytes per point, chunk size)`` by
+#: ``(fn, compiler options)`` (other options, another fusion, other temporaries).
 _MEASURED: dict = {}
+
+
+def _measured_key(fn, compiler_options: dict | None) -> tuple:
+    return fn, tuple(sorted((compiler_options or {}).items()))
+
+
+def measured_temp(fn, compiler_options: dict | None) -> int | None:
+    """The temporaries per point (bytes) measured for ``fn``'s programs, or None."""
+    hit = _MEASURED.get(_measured_key(fn, compiler_options))
+    return None if hit is None else hit[0]
+
+
+def record_temp(fn, compiler_options: dict | None, per_point: int, chunk: int) -> None:
+    """Keep ``per_point`` (bytes, measured on a program of ``chunk`` points) unless a program of
+    a larger chunk was measured: a program's fixed temporaries, spread over few points, would
+    make every later sweep of the function choose too small a chunk."""
+    key = _measured_key(fn, compiler_options)
+    hit = _MEASURED.get(key)
+    if hit is None or chunk >= hit[1]:
+        _MEASURED[key] = (per_point, chunk)
 
 
 def _mesh(devices) -> Mesh:
@@ -71,11 +92,19 @@ def _program(fn, treedef, mesh: Mesh, columns: tuple[int, ...] | None = None):
     return jax.jit(chunk)
 
 
-def _compile(fn, treedef, mesh: Mesh, args, columns: tuple[int, ...] | None = None):
+def _compile(
+    fn,
+    treedef,
+    mesh: Mesh,
+    args,
+    columns: tuple[int, ...] | None = None,
+    compiler_options: dict | None = None,
+):
     key = (
         fn,
         treedef,
         columns,
+        tuple(sorted((compiler_options or {}).items())),
         tuple(d.id for d in mesh.devices.flat),
         tuple((np.shape(x), np.dtype(x.dtype).str) for x in args),
     )
@@ -86,7 +115,8 @@ def _compile(fn, treedef, mesh: Mesh, args, columns: tuple[int, ...] | None = No
     t0 = time.perf_counter()
     program = _program(fn, treedef, mesh, columns)
     stored = _stored(fn, treedef, mesh, columns, program, args)
-    compiled = (program if stored is None else jax.jit(stored)).lower(*args).compile()
+    lowered = (program if stored is None else jax.jit(stored)).lower(*args)
+    compiled = lowered.compile(compiler_options)
     seconds = time.perf_counter() - t0
     _CACHE[key] = compiled
     while len(_CACHE) > _CACHE_SIZE:

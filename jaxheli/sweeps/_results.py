@@ -39,7 +39,8 @@ class SweepResult:
             shape)``.
         valid: boolean array of ``shape``, False where a point has any reason code.
         mode: how the points were made (``"grid"``, ``"random"``, ``"lhs"``, ``"points"``).
-        info: chunk size, devices, timings, bytes per point, and ``reason_counts``.
+        info: chunk size, devices, timings, the XLA compiler options, bytes per point, and
+            ``reason_counts``.
         reasons: int32 array of ``shape``, the bit set of :mod:`jaxheli.validity` reasons of
             each point (0 = valid; ``trim_failed``, ``nonfinite``, ``high_advance_ratio``,
             ``reversed_flow``, ``flap_bandwidth``, ``parameter_out_of_range``,

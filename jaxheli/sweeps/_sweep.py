@@ -30,7 +30,14 @@ from jaxheli.sweeps._planning import (
     chunk_bytes_per_point,
 )
 from jaxheli.sweeps._points import _split_paths, check_params, make_points
-from jaxheli.sweeps._program import _MEASURED, _compile, _memory_stats, _mesh, output_shapes
+from jaxheli.sweeps._program import (
+    _compile,
+    _memory_stats,
+    _mesh,
+    measured_temp,
+    output_shapes,
+    record_temp,
+)
 from jaxheli.sweeps._progress import _isatty, _Progress
 from jaxheli.sweeps._results import SweepResult
 from jaxheli.validity import (
@@ -57,6 +64,7 @@ def sweep(
     progress: bool | None = None,
     devices: Sequence[jax.Device] | None = None,
     checked: bool = False,
+    compiler_options: dict | None = None,
 ) -> SweepResult:
     """Evaluate ``fn(heli, flight)`` over a set of points (:mod:`jaxheli.sweeps`).
 
@@ -91,6 +99,10 @@ def sweep(
             than one chunk.
         devices: the devices the batch axis is split over; ``None``: ``jax.devices()``.
         checked: raise at the first invalid point instead of returning.
+        compiler_options: XLA options of the sweep's program; ``None``: XLA's defaults. A
+            small sweep run once (the ``jaxheli`` command's) may take
+            ``jaxheli._compile.FOR_TIME_TO_ANSWER``: less optimised machine code, compiled
+            in less time.
 
     Returns:
         The :class:`SweepResult`: the outputs with named axes, ``valid``, ``reasons`` and
@@ -107,10 +119,10 @@ def sweep(
             numbers.
     """
     plan = _plan(fn, heli, params, speeds, mode, n, seed, flight, chunk_size,
-                 memory_budget_bytes, devices)  # fmt: skip
-    compiled, compile_s = _compile_for(plan, fn, chunk_size)
+                 memory_budget_bytes, devices, compiler_options)  # fmt: skip
+    compiled, compile_s = _compile_for(plan, fn, chunk_size, compiler_options)
     codes, results, run_s = _run_chunks(plan, compiled, progress, checked)
-    return _assemble(plan, fn, codes, results, compile_s, run_s)
+    return _assemble(plan, fn, codes, results, compile_s, run_s, compiler_options)
 
 
 @dataclasses.dataclass
@@ -174,7 +186,7 @@ def _touched(heli, base_flight, flat, heli_paths, flight_fields, fdtype, idx) ->
 
 
 def _plan(fn, heli, params, speeds, mode, n, seed, flight, chunk_size, memory_budget_bytes,
-          devices) -> _Plan:  # fmt: skip
+          devices, compiler_options=None) -> _Plan:  # fmt: skip
     """The points, the leaves they touch, the sizes and the first chunk size."""
     base_flight = Flight() if flight is None else flight
     axes, coords, flat, shape = make_points(params, speeds, mode=mode, n=n, seed=seed)
@@ -218,7 +230,8 @@ def _plan(fn, heli, params, speeds, mode, n, seed, flight, chunk_size, memory_bu
                 f"memory_budget_bytes = {memory_budget_bytes:,}: raise the budget, return less "
                 "from fn or sweep in parts"
             )
-        per_point = plan.per_point_bytes(_MEASURED.get(fn, TEMP_BYTES_PER_POINT))
+        measured = measured_temp(fn, compiler_options) or TEMP_BYTES_PER_POINT
+        per_point = plan.per_point_bytes(measured)
         plan.chunk = choose_chunk_size(n_points, per_point, plan.chunk_budget, n_dev, plan.cap)
     else:
         if isinstance(chunk_size, bool) or int(chunk_size) != chunk_size or chunk_size < 1:
@@ -248,7 +261,7 @@ def _chunk_args(plan: _Plan, start: int, size: int):
     )
 
 
-def _compile_for(plan: _Plan, fn, chunk_size):
+def _compile_for(plan: _Plan, fn, chunk_size, compiler_options=None):
     """The compiled program, and the chunk size the measured temporaries allow (``plan.chunk``
     shrinks and the program recompiles while a chunk does not fit the budget)."""
     compile_s = 0.0
@@ -258,15 +271,16 @@ def _compile_for(plan: _Plan, fn, chunk_size):
         # One chunk: the program shared by every sweep of fn over up to K parameters (compile
         # time dominates). Several: one specialised to these parameters (run time dominates).
         specialised = tuple(plan.columns) if plan.n_points > plan.chunk else None
-        compiled, secs = _compile(fn, plan.treedef, plan.mesh, args0, specialised)
+        compiled, secs = _compile(fn, plan.treedef, plan.mesh, args0, specialised, compiler_options)
         compile_s += secs
         stats = _memory_stats(compiled)
         if stats is None:
             break
-        _MEASURED[fn] = max(math.ceil(stats["temp"] * n_dev / plan.chunk), 1)
+        temp = max(math.ceil(stats["temp"] * n_dev / plan.chunk), 1)
+        record_temp(fn, compiler_options, temp, plan.chunk)
         if chunk_size is not None:
             break
-        per_point = plan.per_point_bytes(_MEASURED[fn])
+        per_point = plan.per_point_bytes(temp)
         if plan.chunk * per_point <= plan.chunk_budget or plan.chunk <= n_dev:
             break
         plan.chunk = choose_chunk_size(plan.n_points, per_point, plan.chunk_budget, n_dev,
@@ -323,7 +337,7 @@ def _run_chunks(plan: _Plan, compiled, progress, checked):
     return codes, results, run_s
 
 
-def _assemble(plan: _Plan, fn, codes, results, compile_s, run_s) -> SweepResult:
+def _assemble(plan: _Plan, fn, codes, results, compile_s, run_s, compiler_options) -> SweepResult:
     """The :class:`SweepResult`: values with named axes, validity, and what the run did."""
     shape, n_points, C = plan.shape, plan.n_points, plan.chunk
     out_treedef = jax.tree.structure(plan.out_shape)
@@ -336,7 +350,7 @@ def _assemble(plan: _Plan, fn, codes, results, compile_s, run_s) -> SweepResult:
         leaves = [varying.get(i, x) for i, x in enumerate(plan.base_leaves)]
         out_of_range_lines = _out_of_range(*jax.tree.unflatten(plan.treedef, leaves))
     n_chunks = math.ceil(n_points / C)
-    temp = _MEASURED.get(fn, TEMP_BYTES_PER_POINT)
+    temp = measured_temp(fn, compiler_options) or TEMP_BYTES_PER_POINT
     info = {
         "n_points": n_points,
         "chunk_size": C,
@@ -353,6 +367,7 @@ def _assemble(plan: _Plan, fn, codes, results, compile_s, run_s) -> SweepResult:
         "chunk_bytes": int(C * plan.per_point_bytes(temp)),
         "n_params": len(plan.names),
         "compile_s": compile_s,
+        "compiler_options": dict(compiler_options or {}),
         "run_s": run_s,
         "points_per_s": n_points / run_s if run_s > 0 else float("inf"),
         "n_invalid": int(n_points - np.count_nonzero(valid)),
