@@ -511,10 +511,12 @@ def _as_single_point(fn: Callable) -> Callable:
     return one_point
 
 
-#: XLA options of an eager call's program where its layout is already not that of the user's
-#: ``jit`` (the model functions' one Newton loop): one point, run once, so compile it for time
-#: to answer. LLVM's optimisation of the machine code is most of XLA's time on a CPU; the HLO
-#: program is the same, and the results agree with the default level's to rounding.
+#: XLA options for a program run once, where compilation is most of the time to answer: the
+#: eager programs of the model functions (whose one Newton loop already makes their results
+#: agree with the user's ``jit`` to rounding, not bit for bit) and the command line's. Level 0
+#: skips most of LLVM's optimisation of the machine code, a large part of XLA's time on a
+#: CPU; the HLO program is the same, and the results agree with the default level's to
+#: rounding.
 FOR_TIME_TO_ANSWER = {"xla_backend_optimization_level": 0}
 
 

@@ -66,7 +66,7 @@ def _options(lowered) -> dict:
     return dict(lowered._lowering._compiler_options_kvs)
 
 
-def test_eager_model_programs_compile_for_time_to_answer_and_the_trims_keeps_xlas_default(heli):
+def test_eager_model_programs_compile_for_time_to_answer_and_the_trim_keeps_xlas_defaults(heli):
     for fn in (jaxheli.longitudinal, jaxheli.coupled, jaxheli.body_derivatives):
         assert _options(fn.jitted.lower(heli, FLIGHT)) == _compile.FOR_TIME_TO_ANSWER
     # the trim's eager program is the user's jit's, bit for bit: same options

@@ -75,8 +75,9 @@ trim = self_compiling(trim, static_argnames=("lateral",))
 # Without a given trim, an eager call's program trims and differentiates in one Newton loop
 # (jaxheli.linear._trimmed: one copy of the force model to compile, not two); elsewhere the
 # two passes.
-# That program's layout is not the user's jit's, so its results agree with theirs to
-# rounding, not bit for bit; it is also compiled for time to answer (_compile.FOR_TIME_TO_ANSWER).
+# Its results agree with the user's jit to rounding, not bit for bit, so these functions'
+# eager programs (with a given trim too) are also compiled for time to answer
+# (_compile.FOR_TIME_TO_ANSWER).
 _loop = _trimmed.loop_for_its_own_trim
 _fast = {"compiler_options": FOR_TIME_TO_ANSWER}
 derivatives = self_compiling(_loop(derivatives, _trimmed.trimmed_derivatives), **_fast)

@@ -27,8 +27,12 @@ _CACHE_SIZE = 16
 _MEASURED: dict = {}
 
 
+def _options_key(compiler_options: dict | None) -> tuple:
+    return tuple(sorted((compiler_options or {}).items()))
+
+
 def _measured_key(fn, compiler_options: dict | None) -> tuple:
-    return fn, tuple(sorted((compiler_options or {}).items()))
+    return fn, _options_key(compiler_options)
 
 
 def measured_temp(fn, compiler_options: dict | None) -> int | None:
@@ -104,7 +108,7 @@ def _compile(
         fn,
         treedef,
         columns,
-        tuple(sorted((compiler_options or {}).items())),
+        _options_key(compiler_options),
         tuple(d.id for d in mesh.devices.flat),
         tuple((np.shape(x), np.dtype(x.dtype).str) for x in args),
     )
