@@ -100,8 +100,8 @@ def sweep(
         devices: the devices the batch axis is split over; ``None``: ``jax.devices()``.
         checked: raise at the first invalid point instead of returning.
         compiler_options: XLA options of the sweep's program; ``None``: XLA's defaults. A
-            small sweep run once (the ``jaxheli`` command's) may take
-            ``jaxheli._compile.FOR_TIME_TO_ANSWER``: less optimised machine code, compiled
+            small sweep run once (as the ``jaxheli`` command's) may take
+            ``{"xla_backend_optimization_level": 0}``: less optimised machine code, compiled
             in less time.
 
     Returns:
