@@ -18,7 +18,8 @@ jax.config.update("jax_enable_x64", True)
 # LLVM's optimisation of their machine code is a large part of each compilation. The tests
 # compile at XLA's backend optimisation level 0: the same HLO programs (results equal to
 # rounding), less optimised machine code. A given XLA_FLAGS is left as it is; the benchmarks
-# and the library's users compile at XLA's defaults.
+# and the library's users compile at XLA's defaults, except the programs the library itself
+# compiles for time to answer (jaxheli._compile.FOR_TIME_TO_ANSWER).
 os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0")
 # Parallel workers share one accelerator, if there is one: none may take most of its memory.
 os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
