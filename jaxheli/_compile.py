@@ -18,8 +18,10 @@ point, run once, so the model may lay it out for compilation time rather than th
 trim and the derivatives in one Newton loop, :mod:`jaxheli.linear._trimmed`); inside the user's
 transformations the function is traced as it is, for any batch and any derivative. Such an
 eager program may also be compiled with XLA options of its own (:data:`FOR_TIME_TO_ANSWER`),
-which JAX accepts only on an outermost ``jit``: inside a trace the function is part of the
-outer program, compiled with that program's options.
+which JAX accepts only on an outermost ``jit``: inside a staged program (the user's ``jit``,
+even of constants) the function is part of the outer program, compiled with that program's
+options, while the programs that an eager ``grad`` or ``vmap`` makes of it are run as they
+come, and take the eager call's options.
 
 A helicopter's ``name`` is static metadata that no result depends on; it is blanked before the
 call so that two helicopters that differ only in name (a user TOML of the same layout as a
@@ -483,6 +485,18 @@ def _has_tracer(tree: Any) -> bool:
     return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(tree))
 
 
+def _staging() -> bool:
+    """Whether a program is being staged (the user's ``jit``, ``make_jaxpr``, ``eval_shape``,
+    or the program of a ``lax`` loop), even where a call's own arguments are all concrete
+    (constants closed over): a ``jit`` called there is part of the outer program, and JAX
+    refuses it compiler options. An eager ``grad`` or ``vmap`` does not stage: the programs
+    that it makes of a ``jit`` are compiled and run as they come, and may take options."""
+    # JAX has no public test for this; its own (private) one walks the trace stack.
+    from jax._src import core
+
+    return core.unsafe_am_i_under_a_jit()
+
+
 # True while a self-compiling function traces the program of an eager call: one point, not
 # batched and not differentiated, whose program the model may build for compilation time
 # rather than for throughput (jaxheli.linear._trimmed).
@@ -521,9 +535,9 @@ FOR_TIME_TO_ANSWER = {"xla_backend_optimization_level": 0}
 
 
 class _WithOptions:
-    """A jitted function that compiles with ``compiler_options`` when called on concrete
-    arrays; traced (inside another jit, ``make_jaxpr``...), where JAX accepts no options of a
-    nested jit, it is ``jitted`` as it is, compiled with the outer program."""
+    """A jitted function that compiles with ``compiler_options`` outside a staged program;
+    inside one (another jit, ``make_jaxpr``...), where JAX accepts no options of a nested
+    jit, it is ``jitted`` as it is, compiled with the outer program."""
 
     def __init__(self, fn: Callable, static_argnames: tuple[str, ...], compiler_options: dict):
         self._traced = jax.jit(fn, static_argnames=static_argnames)
@@ -533,7 +547,7 @@ class _WithOptions:
         functools.update_wrapper(self, fn)
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        f = self._traced if _has_tracer((args, kwargs)) else self._eager
+        f = self._traced if _staging() else self._eager
         return f(*args, **kwargs)
 
     def lower(self, *args: Any, **kwargs: Any) -> Any:
@@ -558,13 +572,14 @@ def self_compiling[F: Callable[..., Any]](
         ``heading=``, ``method=``...); they must be hashable.
       label: what the compilation note calls the program (default ``fn``'s name).
       compiler_options: XLA options of the eager call's program (e.g.
-        :data:`FOR_TIME_TO_ANSWER`); the user's own transformations keep theirs.
+        :data:`FOR_TIME_TO_ANSWER`), and of the programs an eager ``grad`` or ``vmap``
+        makes of ``fn``; inside the user's ``jit`` the outer program's options hold.
 
     Returns:
       A function with ``fn``'s signature, docstring and results; ``.plain`` is ``fn`` itself,
       ``.jitted`` the jitted program an eager call runs (traced as a single point,
-      :func:`tracing_single_point`; compiled with ``compiler_options`` when called on
-      concrete arrays, and part of the outer program inside a trace).
+      :func:`tracing_single_point`; compiled with ``compiler_options`` outside a staged
+      program, and part of the outer program inside one).
     """
     # Two programs: an eager call's (traced as a single point) and, inside the user's own
     # transformations, the function's as it is; two jits, so neither's cache holds the other.
@@ -574,6 +589,13 @@ def self_compiling[F: Callable[..., Any]](
     else:
         jitted = _WithOptions(one_point, static_argnames, compiler_options)
     in_traces = jax.jit(fn, static_argnames=static_argnames)
+    # An eager grad or vmap runs the programs it makes of ``in_traces`` once each, as an eager
+    # call does its own: they take the eager call's options (JAX accepts them there).
+    in_eager_traces = (
+        in_traces
+        if compiler_options is None
+        else jax.jit(fn, static_argnames=static_argnames, compiler_options=compiler_options)
+    )
     name = f"{fn.__module__}.{fn.__qualname__}"
     label = label or fn.__name__
     seen: set = set()
@@ -583,11 +605,12 @@ def self_compiling[F: Callable[..., Any]](
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         args = tuple(_unnamed(a) for a in args)
         kwargs = {k: _unnamed(v) for k, v in kwargs.items()}
-        traced = _has_tracer((args, kwargs))
-        if traced:
+        if _staging():
             if tracing_single_point():
                 return fn(*args, **kwargs)  # part of an eager call's program: inline
             return in_traces(*args, **kwargs)
+        if _has_tracer((args, kwargs)):
+            return in_eager_traces(*args, **kwargs)
         if _PROGRAMS is not None:
             static = {k: kwargs.pop(k) for k in static_argnames if k in kwargs}
             run = stored_program(
@@ -611,7 +634,9 @@ def self_compiling[F: Callable[..., Any]](
 
     wrapper.jitted = jitted  # type: ignore[attr-defined]
     wrapper.plain = fn  # type: ignore[attr-defined]
-    _REGISTRY[name] = (jitted, in_traces)
+    _REGISTRY[name] = (jitted, in_traces) + (
+        () if in_eager_traces is in_traces else (in_eager_traces,)
+    )
     return wrapper  # type: ignore[return-value]
 
 

@@ -94,6 +94,27 @@ def test_composes_with_vmap_jit_and_grad(heli):
     assert float(g) < 0.0  # a stiffer hub damps pitch more
 
 
+def test_a_function_with_options_composes_everywhere_even_on_constants():
+    def cube(x):
+        return x**3
+
+    fn = _compile.self_compiling(cube, compiler_options=_compile.FOR_TIME_TO_ANSWER)
+    x = jnp.array([1.0, 2.0])
+    np.testing.assert_array_equal(fn(x), x**3)
+    # the user's jit of a closure whose arguments are all constants: staged, not eager
+    np.testing.assert_array_equal(jax.jit(lambda y: fn(x) + y)(0.0), x**3)
+    assert "integer_pow" in str(jax.make_jaxpr(lambda: fn(x))())
+    _, in_traces, in_eager_traces = _compile._REGISTRY[f"{__name__}.{cube.__qualname__}"]
+    # an eager grad or vmap runs the programs it makes as they come: with the eager call's
+    # options (JAX accepts them there)
+    np.testing.assert_allclose(jax.grad(lambda y: fn(y).sum())(x), 3 * x**2, rtol=1e-14)
+    np.testing.assert_array_equal(jax.vmap(fn)(x), x**3)
+    assert _options(in_eager_traces.lower(x)) == _compile.FOR_TIME_TO_ANSWER
+    assert _options(in_traces.lower(x)) == {}
+    # and inside the user's jit of a grad, the nested program takes no options
+    np.testing.assert_allclose(jax.jit(jax.grad(lambda y: fn(y).sum()))(x), 3 * x**2, rtol=1e-14)
+
+
 def test_enable_compilation_cache_writes_entries(tmp_path):
     previous = jax.config.jax_compilation_cache_dir
     threshold = jax.config.jax_persistent_cache_min_compile_time_secs
