@@ -42,8 +42,23 @@ def outputs(p):
     )
 
 
-_outputs = jax.jit(outputs)
-_jac_fwd = jax.jit(jax.jacfwd(outputs))
+def _with_values(p):
+    out = outputs(p)
+    return out, out
+
+
+# One program gives the values and the forward-mode Jacobian (the finite differences below
+# call it too, and ignore its Jacobian): a second program for the values alone would compile
+# for almost as long again.
+_jac_and_values = jax.jit(jax.jacfwd(_with_values, has_aux=True))
+
+
+def _outputs(p):
+    return _jac_and_values(p)[1]
+
+
+def _jac_fwd(p):
+    return _jac_and_values(p)[0]
 
 
 def _p0(speed):

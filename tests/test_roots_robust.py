@@ -288,7 +288,11 @@ def _hvp(method):
         return jnp.sum(lam.real**3) + jnp.sum(lam.imag**2)
 
     g = jax.grad(f)
-    return jax.jit(g), jax.jit(lambda A, E: jax.jvp(g, (A,), (E,))[1])
+    # one program gives the gradient and the Hessian-vector product (the finite differences
+    # of the gradient call it too, and ignore the product): a second program for the gradient
+    # alone would compile for almost as long again
+    both = jax.jit(lambda A, E: jax.jvp(g, (A,), (E,)))
+    return (lambda A: both(A, jnp.zeros_like(A))[0]), (lambda A, E: both(A, E)[1])
 
 
 @pytest.mark.parametrize("method", ["aberth", "closed"])
@@ -716,7 +720,9 @@ def _sum_and_abscissa_grads(method):
     def ssa(A):
         return objectives.smooth_spectral_abscissa(R.roots(A, method), 0.1)
 
-    return jax.jit(jax.grad(sum_real)), jax.jit(ssa), jax.jit(jax.grad(ssa))
+    # one program (the roots once, two pullbacks); the step's value comes from it too
+    every = jax.jit(lambda A: (jax.grad(sum_real)(A), *jax.value_and_grad(ssa)(A)))
+    return (lambda A: every(A)[0]), (lambda A: every(A)[1]), (lambda A: every(A)[2])
 
 
 @pytest.mark.parametrize("case", ["Jordan blocks (similar)", "repeated (diagonal)"])
