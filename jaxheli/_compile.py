@@ -485,16 +485,34 @@ def _has_tracer(tree: Any) -> bool:
     return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(tree))
 
 
-def _staging() -> bool:
-    """Whether a program is being staged (the user's ``jit``, ``make_jaxpr``, ``eval_shape``,
-    or the program of a ``lax`` loop), even where a call's own arguments are all concrete
-    (constants closed over): a ``jit`` called there is part of the outer program, and JAX
-    refuses it compiler options. An eager ``grad`` or ``vmap`` does not stage: the programs
-    that it makes of a ``jit`` are compiled and run as they come, and may take options."""
-    # JAX has no public test for this; its own (private) one walks the trace stack.
-    from jax._src import core
+def _staging(tree: Any) -> bool:
+    """Whether a ``jit`` called now, on the arguments ``tree``, would be part of a program
+    being staged (the user's ``jit``, ``make_jaxpr``, ``eval_shape``, ``linearize``,
+    ``checkpoint``, a ``lax`` loop's body), even where those arguments are all concrete
+    (constants closed over): JAX refuses compiler options there. Not staged: a call from
+    Python, or under eager ``vmap``, ``jvp``, ``grad``, ``vjp`` and their compositions, whose
+    programs JAX compiles and runs as they come (options allowed).
+    """
+    # JAX has no public test for this. Its trace stack is walked from the current trace down
+    # to the evaluation at the bottom, and any trace other than those known not to stage
+    # counts as staging (a ``linearize`` stages its tangent program with the jit's own
+    # parameters; a ``vjp`` stages a node of another kind, which takes options). Where JAX's
+    # internals have moved, a call with tracers among its arguments counts as staged (a jit
+    # of constants closed over then fails as JAX would have it).
+    try:
+        from jax._src import core
+        from jax._src.interpreters import ad, batching
 
-    return core.unsafe_am_i_under_a_jit()
+        trace = core.unsafe_get_current_trace()
+        while not isinstance(trace, core.EvalTrace):
+            if isinstance(trace, ad.LinearizeTrace) and not trace.is_vjp:
+                return True
+            if not isinstance(trace, (batching.BatchTrace, ad.JVPTrace, ad.LinearizeTrace)):
+                return True
+            trace = trace.parent_trace
+        return False
+    except (ImportError, AttributeError):
+        return _has_tracer(tree)
 
 
 # True while a self-compiling function traces the program of an eager call: one point, not
@@ -547,7 +565,7 @@ class _WithOptions:
         functools.update_wrapper(self, fn)
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        f = self._traced if _staging() else self._eager
+        f = self._traced if _staging((args, kwargs)) else self._eager
         return f(*args, **kwargs)
 
     def lower(self, *args: Any, **kwargs: Any) -> Any:
@@ -605,7 +623,7 @@ def self_compiling[F: Callable[..., Any]](
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         args = tuple(_unnamed(a) for a in args)
         kwargs = {k: _unnamed(v) for k, v in kwargs.items()}
-        if _staging():
+        if _staging((args, kwargs)):
             if tracing_single_point():
                 return fn(*args, **kwargs)  # part of an eager call's program: inline
             return in_traces(*args, **kwargs)

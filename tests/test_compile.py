@@ -113,6 +113,20 @@ def test_a_function_with_options_composes_everywhere_even_on_constants():
     assert _options(in_traces.lower(x)) == {}
     # and inside the user's jit of a grad, the nested program takes no options
     np.testing.assert_allclose(jax.jit(jax.grad(lambda y: fn(y).sum()))(x), 3 * x**2, rtol=1e-14)
+    # nor in the other transformations that stage a program (linearize stages its tangent
+    # program with the jit's own parameters; checkpoint, eval_shape and loops stage theirs)
+    ones = jnp.ones(2)
+    np.testing.assert_allclose(jax.linearize(fn, x)[1](ones), 3 * x**2, rtol=1e-14)
+    np.testing.assert_allclose(jax.jvp(fn, (x,), (ones,))[1], 3 * x**2, rtol=1e-14)
+    np.testing.assert_allclose(jax.jacrev(fn)(x), np.diag(3 * x**2), rtol=1e-14)
+    np.testing.assert_allclose(jax.hessian(lambda y: fn(y).sum())(x), np.diag(6 * x), rtol=1e-14)
+    np.testing.assert_allclose(
+        jax.grad(lambda y: jax.checkpoint(fn)(y).sum())(x), 3 * x**2, rtol=1e-14
+    )
+    assert jax.eval_shape(fn, x).shape == (2,)
+    np.testing.assert_array_equal(
+        jax.lax.scan(lambda c, _: (fn(c), None), x, None, length=2)[0], x**9
+    )
 
 
 def test_enable_compilation_cache_writes_entries(tmp_path):
