@@ -146,20 +146,22 @@ def test_ctrl_c_stops_cleanly_with_status_130(tmp_path):
 
 
 def test_ctrl_c_swallowed_by_a_gc_callback_is_raised_again():
-    # JAX runs Python in gc callbacks during compilation; Ctrl-C landing there is printed as
-    # "Exception ignored" by Python and lost. The command line's handler raises it again.
+    # JAX runs Python in gc callbacks during compilation; Ctrl-C landing there is lost (Python
+    # prints "Exception ignored" with a traceback and carries on). The command line's handler
+    # raises it again, and keeps that message off the terminal.
     import gc
     import threading
+    import types
 
     from jaxheli.cli._common import interrupt_guard
 
     if threading.current_thread() is not threading.main_thread():
         pytest.skip("signal handlers need the main thread")
-    ignored = []
+    ignored, raised, collected = [], [], []
 
     def on_collect(phase, info):
-        if phase == "start" and not ignored:
-            ignored.append(None)
+        if phase == "start" and not raised:
+            raised.append(True)
             signal.raise_signal(signal.SIGINT)  # the handler raises in this callback
 
     hook, sys.unraisablehook = sys.unraisablehook, lambda u: ignored.append(u.exc_type)
@@ -167,13 +169,17 @@ def test_ctrl_c_swallowed_by_a_gc_callback_is_raised_again():
     t0 = time.perf_counter()
     try:
         with pytest.raises(KeyboardInterrupt), interrupt_guard.installed():
+            sys.unraisablehook(types.SimpleNamespace(exc_type=ValueError))  # not an interrupt
             gc.collect()
+            collected.append(True)  # the first interrupt was swallowed in the callback
             while time.perf_counter() - t0 < 10.0:
                 time.sleep(0.01)
     finally:
         gc.callbacks.remove(on_collect)
         sys.unraisablehook = hook
-    assert ignored[1:] == [KeyboardInterrupt]  # the first one was swallowed
+    assert raised == [True] and collected == [True]
+    # other unraisable exceptions still reach the previous hook; the swallowed interrupt not
+    assert ignored == [ValueError]
     assert time.perf_counter() - t0 < 6.0
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     assert interrupt_guard.handled()

@@ -55,10 +55,11 @@ class _InterruptGuard:
 
     Python's default handler raises ``KeyboardInterrupt`` in whatever Python code the main
     thread runs at that moment. When that is a garbage-collection callback (JAX registers one
-    that runs during compilation), Python prints "Exception ignored" and carries on: a command
-    interrupted while it compiles would run to its end. So the handler here records the
-    interrupt, raises, and has a watchdog thread raise it again every second until the command
-    says it has handled it (:meth:`handled`)."""
+    that runs during compilation), Python prints "Exception ignored" with a traceback and
+    carries on: a command interrupted while it compiles would run to its end. So the handler
+    here records the interrupt, raises, and has a watchdog thread raise it again every second
+    until the command says it has handled it (:meth:`handled`); while the handler is
+    installed, an interrupt that Python ignores that way is not printed (it is not lost)."""
 
     def __init__(self):
         self._arrived = False
@@ -92,11 +93,19 @@ class _InterruptGuard:
             yield self
             return
         previous = signal.signal(signal.SIGINT, self._handler)
+        hook = sys.unraisablehook
+
+        def quiet_interrupts(unraisable):
+            if not (self._arrived and unraisable.exc_type is KeyboardInterrupt):
+                hook(unraisable)
+
+        sys.unraisablehook = quiet_interrupts
         try:
             yield self
         finally:
             self._done.set()
             signal.signal(signal.SIGINT, previous)
+            sys.unraisablehook = hook
 
 
 #: The command line's Ctrl-C handling (see :class:`_InterruptGuard`).
