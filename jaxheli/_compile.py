@@ -545,7 +545,8 @@ def _as_single_point(fn: Callable) -> Callable:
 
 #: XLA options for a program run once, where compilation is most of the time to answer: the
 #: eager programs of the model functions (whose one Newton loop already makes their results
-#: agree with the user's ``jit`` to rounding, not bit for bit) and the command line's. Level 0
+#: agree with the user's ``jit`` to rounding, not bit for bit), the programs an eager ``grad``
+#: or ``vmap`` makes of those functions, and the command line's. Level 0
 #: skips most of LLVM's optimisation of the machine code, a large part of XLA's time on a
 #: CPU; the HLO program is the same, and the results agree with the default level's to
 #: rounding.
