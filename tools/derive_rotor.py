@@ -80,7 +80,14 @@ FQ = mean(r * f_in)
 
 
 def emit(name: str, args: str, outputs: list, doc: str) -> str:
-    replacements, reduced = sp.cse(outputs, symbols=sp.numbered_symbols("x"), optimizations="basic")
+    # Each polynomial in Horner's nested form (in the order of the arguments), then common
+    # subexpressions: about 40% fewer operations than the expanded sums of products. Every
+    # operation is repeated by automatic differentiation (the stability derivatives are
+    # first derivatives of these loads, their design gradients second derivatives), and
+    # XLA's compilation time grows with the operations.
+    gens = sp.symbols(args)
+    nested = [e if sp.sympify(e).is_number else sp.horner(sp.Poly(e, *gens)) for e in outputs]
+    replacements, reduced = sp.cse(nested, symbols=sp.numbered_symbols("x"), optimizations="basic")
     lines = [f"def {name}({args}):", f'    """{doc}"""']
     for sym, expr in replacements:
         lines.append(f"    {sym} = {sp.pycode(expr)}")
