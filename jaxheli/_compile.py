@@ -21,7 +21,10 @@ eager program may also be compiled with XLA options of its own (:data:`FOR_TIME_
 which JAX accepts only on an outermost ``jit``: inside a staged program (the user's ``jit``,
 even of constants) the function is part of the outer program, compiled with that program's
 options, while the programs that an eager ``grad`` or ``vmap`` makes of it are run as they
-come, and take the eager call's options.
+come, and take the eager call's options. Such a function under an eager ``jvp``, ``grad`` or
+``vjp`` takes its derivative from one compiled Jacobian program
+(:mod:`jaxheli._eager_jacobian`) rather than from the forward and transposed programs that
+JAX would make of it.
 
 A helicopter's ``name`` is static metadata that no result depends on; it is blanked before the
 call so that two helicopters that differ only in name (a user TOML of the same layout as a
@@ -61,7 +64,8 @@ from typing import Any
 import jax
 import numpy as np
 
-from jaxheli import pytree
+from jaxheli import _eager_jacobian, pytree
+from jaxheli._eager_jacobian import JacobianDerivative
 
 __all__ = [
     "FOR_TIME_TO_ANSWER",
@@ -545,8 +549,9 @@ def _as_single_point(fn: Callable) -> Callable:
 
 #: XLA options for a program run once, where compilation is most of the time to answer: the
 #: eager programs of the model functions (whose one Newton loop already makes their results
-#: agree with the user's ``jit`` to rounding, not bit for bit), the programs an eager ``grad``
-#: or ``vmap`` makes of those functions, and the command line's. Level 0
+#: agree with the user's ``jit`` to rounding, not bit for bit), their programs under an eager
+#: ``vmap``, their Jacobian programs under an eager ``jvp`` or ``grad``, and the command
+#: line's. Level 0
 #: skips most of LLVM's optimisation of the machine code, a large part of XLA's time on a
 #: CPU; the HLO program is the same, and the results agree with the default level's to
 #: rounding.
@@ -591,8 +596,10 @@ def self_compiling[F: Callable[..., Any]](
         ``heading=``, ``method=``...); they must be hashable.
       label: what the compilation note calls the program (default ``fn``'s name).
       compiler_options: XLA options of the eager call's program (e.g.
-        :data:`FOR_TIME_TO_ANSWER`), and of the programs an eager ``grad`` or ``vmap``
-        makes of ``fn``; inside the user's ``jit`` the outer program's options hold.
+        :data:`FOR_TIME_TO_ANSWER`), of its program under an eager ``vmap`` and of the
+        Jacobian program of an eager ``jvp`` or ``grad`` (which replaces JAX's own pair of
+        derivative programs, :mod:`jaxheli._eager_jacobian`); inside the user's ``jit`` the
+        outer program's options hold.
 
     Returns:
       A function with ``fn``'s signature, docstring and results; ``.plain`` is ``fn`` itself,
@@ -615,6 +622,14 @@ def self_compiling[F: Callable[..., Any]](
         if compiler_options is None
         else jax.jit(fn, static_argnames=static_argnames, compiler_options=compiler_options)
     )
+    # An eager jvp or grad of a function compiled for time to answer takes its derivative from
+    # one Jacobian program (jaxheli._eager_jacobian): one program to trace and compile, not
+    # JAX's forward and transposed pair, and a further call hands over no intermediates.
+    in_eager_transformations = (
+        in_eager_traces
+        if compiler_options is None
+        else JacobianDerivative(fn, in_eager_traces, static_argnames, compiler_options)
+    )
     name = f"{fn.__module__}.{fn.__qualname__}"
     label = label or fn.__name__
     seen: set = set()
@@ -629,7 +644,7 @@ def self_compiling[F: Callable[..., Any]](
                 return fn(*args, **kwargs)  # part of an eager call's program: inline
             return in_traces(*args, **kwargs)
         if _has_tracer((args, kwargs)):
-            return in_eager_traces(*args, **kwargs)
+            return in_eager_transformations(*args, **kwargs)
         if _PROGRAMS is not None:
             static = {k: kwargs.pop(k) for k in static_argnames if k in kwargs}
             run = stored_program(
@@ -661,13 +676,15 @@ def self_compiling[F: Callable[..., Any]](
 
 def compilation_count() -> int:
     """Programs compiled so far by the jitted forms of every self-compiling function of jaxheli
-    (an eager call's and the one inside the user's transformations; one per structure, static
-    arguments and input shapes).
+    (an eager call's, the one inside the user's transformations, and the Jacobian and
+    contraction programs of eager derivatives; one per structure, static arguments and input
+    shapes).
 
     Returns:
       The count, over every self-compiling function, in this process.
     """
-    return sum(j._cache_size() for pair in _REGISTRY.values() for j in pair)
+    jitted = [j for pair in _REGISTRY.values() for j in pair] + _eager_jacobian.PROGRAMS
+    return sum(j._cache_size() for j in jitted)
 
 
 def default_cache_dir() -> Path:

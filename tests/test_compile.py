@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import jaxheli
-from jaxheli import _compile, pytree
+from jaxheli import _compile, _eager_jacobian, pytree
+from jaxheli._solvers import newton_solve
 from jaxheli.cli import _common
 
 FLIGHT = jaxheli.Flight(speed=40.0)
@@ -129,6 +130,64 @@ def test_a_function_with_options_composes_everywhere_even_on_constants():
     )
 
 
+_LOWERINGS: list = []
+_COMPILATIONS: list = []
+
+
+def _count_lowerings(event, secs, **kw):
+    if event == "/jax/core/compile/jaxpr_to_mlir_module_duration":
+        _LOWERINGS.append(secs)
+    if event == "/jax/core/compile/backend_compile_duration":
+        _COMPILATIONS.append(secs)
+
+
+jax.monitoring.register_event_duration_secs_listener(_count_lowerings)
+
+
+def _square_root(p, q, iterations):
+    # sqrt(p) by Newton from 1 (NaN derivative where not converged) times q, and a flag
+    def residual(x, p):
+        return x**2 - p
+
+    x = newton_solve(residual, jnp.ones(1), p, iterations, tolerance=1e-12)[0]
+    return {"x": x * q, "positive": x > 0.0}
+
+
+def test_eager_derivatives_come_from_one_jacobian_program_per_differentiated_input():
+    fn = _compile.self_compiling(
+        _square_root, static_argnames=("iterations",), compiler_options=_compile.FOR_TIME_TO_ANSWER
+    )
+    p, q = 4.0, 3.0
+
+    def x_of(p, q, iterations=30):
+        return fn(p, q, iterations=iterations)["x"]
+
+    programs = len(_eager_jacobian.PROGRAMS)
+    np.testing.assert_allclose(jax.grad(x_of)(p, q), q / (2 * np.sqrt(p)), rtol=1e-14)
+    assert len(_eager_jacobian.PROGRAMS) == programs + 2  # its Jacobian and contraction
+    np.testing.assert_allclose(jax.grad(x_of, argnums=1)(p, q), np.sqrt(p), rtol=1e-14)
+    assert len(_eager_jacobian.PROGRAMS) == programs + 4  # another input moves: another pair
+    compiled = len(_COMPILATIONS)
+    np.testing.assert_allclose(jax.grad(x_of)(9.0, 2.0), 2.0 / 6.0, rtol=1e-14)
+    assert len(_COMPILATIONS) == compiled  # the same inputs move: nothing new
+    # forward mode, both inputs, the flag's tangent (float0), second order
+    out, dout = jax.jvp(lambda p, q: fn(p, q, iterations=30), (p, q), (1.0, 1.0))
+    np.testing.assert_allclose(dout["x"], q / (2 * np.sqrt(p)) + np.sqrt(p), rtol=1e-14)
+    assert bool(out["positive"]) and dout["positive"].dtype == jax.dtypes.float0
+    np.testing.assert_allclose(jax.grad(jax.grad(x_of))(p, q), -q / (4 * p**1.5), rtol=1e-12)
+    # under vmap without a derivative: the function's own program, batched
+    ps = jnp.array([1.0, 4.0, 9.0])
+    np.testing.assert_allclose(jax.vmap(x_of, in_axes=(0, None))(ps, q), q * np.sqrt(ps))
+    np.testing.assert_allclose(
+        jax.vmap(jax.grad(x_of), in_axes=(0, None))(ps, q), q / (2 * np.sqrt(ps)), rtol=1e-14
+    )
+    # one Newton step from 1 does not reach sqrt(4): the derivative is NaN in both modes,
+    # the value what the step reached
+    assert float(x_of(p, q, iterations=1)) == q * 2.5
+    assert np.isnan(jax.grad(x_of)(p, q, 1))
+    assert np.isnan(jax.jvp(lambda p: x_of(p, q, 1), (p,), (1.0,))[1])
+
+
 def test_enable_compilation_cache_writes_entries(tmp_path):
     previous = jax.config.jax_compilation_cache_dir
     threshold = jax.config.jax_persistent_cache_min_compile_time_secs
@@ -238,16 +297,6 @@ def test_a_stored_program_is_read_back_without_tracing(program_store, heli):
     np.testing.assert_allclose(float(first), 0.5 * float(heli.mass.mass) * 40.0**2
                                + float(heli.rotor.radius), rtol=1e-15)  # fmt: skip
 
-
-_LOWERINGS: list = []
-
-
-def _count_lowerings(event, secs, **kw):
-    if event == "/jax/core/compile/jaxpr_to_mlir_module_duration":
-        _LOWERINGS.append(secs)
-
-
-jax.monitoring.register_event_duration_secs_listener(_count_lowerings)
 
 needs_cpu = pytest.mark.skipif(
     jax.default_backend() != "cpu", reason="compiled executables are kept on a CPU only"
