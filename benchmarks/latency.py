@@ -63,8 +63,27 @@ def dump():
 atexit.register(dump)
 """
 
-_EAGER = r"""
+_GC_TIMER = r"""
+import gc
 import time
+
+# Time in Python's full (generation 2) garbage collections during the further calls: the
+# objects of the first call's tracing and compilation are scanned once, in whichever later
+# call the collector chooses, and that call is slower by this much.
+_gc = {"s": 0.0}
+def _gc_timer(phase, info, _t=[0.0]):
+    if info["generation"] != 2:
+        return
+    if phase == "start":
+        _t[0] = time.perf_counter()
+    else:
+        _gc["s"] += time.perf_counter() - _t[0]
+gc.callbacks.append(_gc_timer)
+"""
+
+_EAGER = (
+    _GC_TIMER
+    + r"""
 import jax, jax.numpy as jnp
 jax.config.update("jax_enable_x64", True)
 import jaxheli
@@ -75,15 +94,20 @@ t = time.perf_counter()
 jaxheli.longitudinal(heli, jaxheli.Flight(speed=40.0)).A.block_until_ready()
 out["first_s"] = time.perf_counter() - t
 further = []
+_gc['s'] = 0.0
 for h, v in [(heli, 50.0), (other, 60.0), (heli, 10.0), (other, 0.0)]:
     t = time.perf_counter(); jaxheli.longitudinal(h, jaxheli.Flight(speed=v)).A.block_until_ready()
     further.append(time.perf_counter() - t)
 out["further_s"] = max(further)
+out["further_median_s"] = sorted(further)[len(further) // 2]
+out["further_gc_s"] = _gc["s"]
 print("RESULT", json.dumps(out))
 """
+)
 
-_GRAD = r"""
-import time
+_GRAD = (
+    _GC_TIMER
+    + r"""
 import jax, jax.numpy as jnp
 jax.config.update("jax_enable_x64", True)
 import jaxheli
@@ -98,12 +122,16 @@ t = time.perf_counter()
 jax.block_until_ready(jax.grad(abscissa)(k))
 out["first_s"] = time.perf_counter() - t
 further = []
+_gc['s'] = 0.0
 for f in (1.1, 0.9, 1.3):
     t = time.perf_counter(); jax.block_until_ready(jax.grad(abscissa)(k * f))
     further.append(time.perf_counter() - t)
 out["further_s"] = max(further)
+out["further_median_s"] = sorted(further)[len(further) // 2]
+out["further_gc_s"] = _gc["s"]
 print("RESULT", json.dumps(out))
 """
+)
 
 _SWEEP = r"""
 import time
