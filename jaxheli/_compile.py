@@ -21,8 +21,8 @@ eager program may also be compiled with XLA options of its own (:data:`FOR_TIME_
 which JAX accepts only on an outermost ``jit``: inside a staged program (the user's ``jit``,
 even of constants) the function is part of the outer program, compiled with that program's
 options, while the programs that an eager ``grad`` or ``vmap`` makes of it are run as they
-come, and take the eager call's options. Such a function under an eager ``jvp``, ``grad`` or
-``vjp`` takes its derivative from one compiled Jacobian program
+come, and take the eager call's options. A function with such options, under an eager
+``jvp``, ``grad`` or ``vjp``, takes its derivative from one compiled Jacobian program
 (:mod:`jaxheli._eager_jacobian`) rather than from the forward and transposed programs that
 JAX would make of it.
 

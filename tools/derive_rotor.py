@@ -83,8 +83,8 @@ def emit(name: str, args: str, outputs: list, doc: str) -> str:
     # Each polynomial in Horner's nested form (in the order of the arguments), then common
     # subexpressions: about 40% fewer operations than the expanded sums of products. Every
     # operation is repeated by automatic differentiation (the stability derivatives are
-    # first derivatives of these loads, their design gradients second derivatives), and
-    # XLA's compilation time grows with the operations.
+    # first derivatives of these loads, their design gradients second derivatives), and the
+    # time to trace and compile a program grows with its operations.
     gens = sp.symbols(args)
     nested = [e if sp.sympify(e).is_number else sp.horner(sp.Poly(e, *gens)) for e in outputs]
     replacements, reduced = sp.cse(nested, symbols=sp.numbered_symbols("x"), optimizations="basic")
