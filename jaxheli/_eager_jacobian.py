@@ -85,15 +85,14 @@ class JacobianDerivative:
             moving = tuple(
                 _inexact(x) and not _is_zero(t) for x, t in zip(leaves, dleaves, strict=True)
             )
+            # (some input moves: JAX calls the function itself, not its rule, where every
+            # tangent is a symbolic zero)
             jacobian, contract = self._pair(static, moving)
             out, J = jacobian(tree)
-            ts = [t for t, m in zip(dleaves, moving, strict=True) if m]
-            douts = iter(contract(J, ts)) if ts else None
+            douts = iter(contract(J, [t for t, m in zip(dleaves, moving, strict=True) if m]))
             out_leaves, out_tree = jax.tree_util.tree_flatten(out)
             dout = [
-                (next(douts) if douts is not None else jnp.zeros_like(o))
-                if _inexact(o)
-                else np.zeros(np.shape(o), jax.dtypes.float0)
+                next(douts) if _inexact(o) else np.zeros(np.shape(o), jax.dtypes.float0)
                 for o in out_leaves
             ]
             return out, jax.tree_util.tree_unflatten(out_tree, dout)
