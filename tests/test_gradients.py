@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import jaxheli
+from jaxheli._solvers import value_and_jacobian
 from jaxheli.linear import LONGITUDINAL_NAMES
 
 HELI = jaxheli.presets.load("generic_hingeless")
@@ -42,23 +43,18 @@ def outputs(p):
     )
 
 
-def _with_values(p):
-    out = outputs(p)
-    return out, out
-
-
 # One program gives the values and the forward-mode Jacobian (the finite differences below
 # call it too, and ignore its Jacobian): a second program for the values alone would compile
 # for almost as long again.
-_jac_and_values = jax.jit(jax.jacfwd(_with_values, has_aux=True))
+_values_and_jac = jax.jit(lambda p: value_and_jacobian(lambda x, _: outputs(x), p, None))
 
 
 def _outputs(p):
-    return _jac_and_values(p)[1]
+    return _values_and_jac(p)[0]
 
 
 def _jac_fwd(p):
-    return _jac_and_values(p)[0]
+    return _values_and_jac(p)[1]
 
 
 def _p0(speed):
