@@ -8,10 +8,12 @@ shapes, dtypes and static fields such as blade count, rotation direction and whi
 and reused for every helicopter and flight condition of that structure: every float leaf is a
 runtime argument, never a constant baked into the program.
 
-Inside a transformation (the user's own ``jit``, ``vmap``, ``grad``) the jitted function composes
-as any ``jax.jit`` function does: under ``grad`` its derivative program is compiled and cached
-once too (an eager ``jax.grad`` of a design objective would otherwise differentiate op by op),
-and inside the user's ``jit`` it is traced once per structure however often it is called.
+Inside a transformation (the user's own ``jit``, ``vmap``, ``grad``) the function composes as any
+JAX function does. Under an eager ``grad`` or ``vmap`` (called from Python, not staged) the
+program JAX makes of it is compiled and cached once per structure too (an eager ``jax.grad`` of
+a design objective would otherwise differentiate op by op). Inside a staged program (the user's
+``jit``) it is traced in place, as its own code: a part of the outer program like any other,
+traced each time it is called there.
 
 An eager call's program is traced as a *single point* (:func:`tracing_single_point`): one
 point, run once, so the model may lay it out for compilation time rather than throughput (the
@@ -74,6 +76,7 @@ __all__ = [
     "default_cache_dir",
     "disable_program_store",
     "enable_compilation_cache",
+    "recording_a_program",
     "self_compiling",
     "source_hash",
     "stored_program",
@@ -519,6 +522,31 @@ def _staging(tree: Any) -> bool:
         return _has_tracer(tree)
 
 
+def recording_a_program() -> bool:
+    """Whether the operations of a call made now are recorded into a program being traced
+    (the user's ``jit``, ``make_jaxpr``, a loop's body, an eager call's own program), rather
+    than each evaluated as it comes (Python, an eager ``vmap`` or ``grad``, the value of an eager
+    ``linearize``).
+
+    Returns:
+      True where a JAX function called now would be traced in place into that program.
+    """
+    # As in _staging: JAX's trace stack, from the current trace down. Where its internals have
+    # moved, False: the caller then keeps its own jit, which is always correct.
+    try:
+        from jax._src import core
+        from jax._src.interpreters import partial_eval as pe
+
+        trace = core.unsafe_get_current_trace()
+        while trace is not None and not isinstance(trace, core.EvalTrace):
+            if isinstance(trace, pe.DynamicJaxprTrace):
+                return True
+            trace = getattr(trace, "parent_trace", None)
+        return False
+    except (ImportError, AttributeError):
+        return False
+
+
 # True while a self-compiling function traces the program of an eager call: one point, not
 # batched and not differentiated, whose program the model may build for compilation time
 # rather than for throughput (jaxheli.linear._trimmed).
@@ -607,16 +635,16 @@ def self_compiling[F: Callable[..., Any]](
       :func:`tracing_single_point`; compiled with ``compiler_options`` outside a staged
       program, and part of the outer program inside one).
     """
-    # Two programs: an eager call's (traced as a single point) and, inside the user's own
+    # Two programs: an eager call's (traced as a single point) and, under the user's
     # transformations, the function's as it is; two jits, so neither's cache holds the other.
+    # An eager vmap or grad runs the programs it makes of the second once each, as an eager
+    # call does its own: they take the eager call's options (JAX accepts them there).
     one_point = _as_single_point(fn)
     if compiler_options is None:
         jitted = jax.jit(one_point, static_argnames=static_argnames)
     else:
         jitted = _WithOptions(one_point, static_argnames, compiler_options)
     in_traces = jax.jit(fn, static_argnames=static_argnames)
-    # An eager grad or vmap runs the programs it makes of ``in_traces`` once each, as an eager
-    # call does its own: they take the eager call's options (JAX accepts them there).
     in_eager_traces = (
         in_traces
         if compiler_options is None
@@ -640,8 +668,14 @@ def self_compiling[F: Callable[..., Any]](
         args = tuple(_unnamed(a) for a in args)
         kwargs = {k: _unnamed(v) for k, v in kwargs.items()}
         if _staging((args, kwargs)):
-            if tracing_single_point():
-                return fn(*args, **kwargs)  # part of an eager call's program: inline
+            if recording_a_program():
+                # Part of a program being traced (the user's jit, an eager call's own): traced
+                # in place. A nested jit would cost more than it saves: JAX transforms a
+                # nested jit by rebuilding its whole program once per transformation around
+                # it (vmap, the jvp and transpose of grad, vmap over starts), for the
+                # optimiser's step much of its tracing time.
+                return fn(*args, **kwargs)
+            # an eager linearize: its value is computed as it comes, so one compiled program
             return in_traces(*args, **kwargs)
         if _has_tracer((args, kwargs)):
             return in_eager_transformations(*args, **kwargs)

@@ -105,6 +105,8 @@ def test_a_function_with_options_composes_everywhere_even_on_constants():
     # the user's jit of a closure whose arguments are all constants: staged, not eager
     np.testing.assert_array_equal(jax.jit(lambda y: fn(x) + y)(0.0), x**3)
     assert "integer_pow" in str(jax.make_jaxpr(lambda: fn(x))())
+    # inside a staged program the function is traced in place, not as a nested jit
+    assert [e.primitive.name for e in jax.make_jaxpr(fn)(x).eqns] == ["integer_pow"]
     _, in_traces, in_eager_traces = _compile._REGISTRY[f"{__name__}.{cube.__qualname__}"]
     # an eager grad or vmap runs the programs it makes as they come: with the eager call's
     # options (JAX accepts them there)
@@ -128,6 +130,24 @@ def test_a_function_with_options_composes_everywhere_even_on_constants():
     np.testing.assert_array_equal(
         jax.lax.scan(lambda c, _: (fn(c), None), x, None, length=2)[0], x**9
     )
+
+
+def test_a_self_compiling_function_is_traced_in_place_only_where_a_program_is_recorded():
+    seen = []
+
+    def probe(x):
+        seen.append(_compile.recording_a_program())
+        return jnp.sin(x)
+
+    x = jnp.array([0.5, 1.0])
+    probe(x)
+    jax.jit(probe)(x)
+    jax.vmap(probe)(x)
+    jax.grad(lambda y: probe(y).sum())(x)
+    jax.linearize(probe, x)  # eager: its value is computed as it comes
+    jax.make_jaxpr(jax.vmap(jax.grad(lambda y: probe(y).sum())))(x[None])
+    jax.jit(lambda y: jax.lax.fori_loop(0, 2, lambda i, c: probe(c), y))(x)
+    assert seen == [False, True, False, False, False, True, True]
 
 
 _LOWERINGS: list = []

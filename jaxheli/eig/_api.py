@@ -15,6 +15,7 @@ import numpy as np
 from jax import lax
 from jax.typing import ArrayLike
 
+from jaxheli._compile import recording_a_program
 from jaxheli._numerics import format_number as _num
 from jaxheli.eig._complex import LN2, _complex_dtype, _safe_abs
 from jaxheli.eig._hessenberg import _charpoly, _faddeev_leverrier, _pow2
@@ -70,19 +71,23 @@ def roots(A: ArrayLike, method: Method = "lapack", *, eps: float | None = None) 
         raise ValueError(f"roots: method='closed' needs n <= 4, got n = {n}")
     if n == 1:
         return A[..., 0].astype(_complex_dtype(A.dtype))
-    return _roots_batched(A, method, None if eps is None else float(eps))
+    # Jitted: one compiled program per shape, also for eager calls (op-by-op dispatch of the
+    # pure-XLA pipeline would cost ~0.1 s a call); traced in place inside a program being
+    # traced, where a nested jit would be rebuilt by every transformation around it.
+    run = _roots_of if recording_a_program() else _roots_batched
+    return run(A, method, None if eps is None else float(eps))
 
 
-@partial(jax.jit, static_argnames=("method", "eps"))
-def _roots_batched(A, method: str, eps: float | None):
-    # jit: one compiled program per shape, also for eager calls (op-by-op dispatch of the
-    # pure-XLA pipeline would cost ~0.1 s a call).
+def _roots_of(A, method: str, eps: float | None):
     fun = partial(_roots_matrix, method=method, eps=eps)
     if method != "lapack":
         fun = partial(_power_of_two_scaled, fun)
     for _ in range(A.ndim - 2):
         fun = jax.vmap(fun)
     return fun(A)
+
+
+_roots_batched = jax.jit(_roots_of, static_argnames=("method", "eps"))
 
 
 def _power_of_two_scaled(fun, A):
