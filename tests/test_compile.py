@@ -132,7 +132,7 @@ def test_a_function_with_options_composes_everywhere_even_on_constants():
     )
 
 
-def test_a_self_compiling_function_is_traced_in_place_only_where_a_program_is_recorded():
+def test_recording_a_program_only_where_operations_go_into_a_program_being_traced():
     seen = []
 
     def probe(x):
